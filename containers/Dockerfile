@@ -1,0 +1,67 @@
+# granslepc container image: Debian 12 with Debian's PETSc/SLEPc 3.18 (real and complex builds),
+# OpenMPI, mpi4py, h5py, matplotlib, and granslepc installed from this repository.
+#
+# Build (the repository root is the build context):
+#   podman build -f containers/Dockerfile -t granslepc:latest .
+#   docker build -f containers/Dockerfile -t granslepc:latest .
+# Where no registry is reachable, build a base image with debootstrap and pass it in:
+#   --build-arg BASE_IMAGE=granslepc-base:bookworm         (containers/check does all of this)
+#
+# Run (the entrypoint is the granslepc CLI; /work is the working directory, bind-mount it for output):
+#   podman run --rm -v "$PWD:/work" granslepc:latest spectrum --e 0.6 --phi 0.05 --theta 20.5 \
+#       --nu-wall 0.3 --k 0.4 --n 80 -o /work/spec.h5
+#   podman run --rm -v "$PWD:/work" granslepc:latest demo -o /work/demo
+# MPI inside one container (OpenMPI's mpirun as the entrypoint):
+#   podman run --rm -v "$PWD:/work" --entrypoint mpirun granslepc:latest -n 2 granslepc spectrum ...
+# Complex PETSc/SLEPc build instead of the default real one:
+#   podman run --rm -e GRANSLEPC_SCALAR=complex ... granslepc:latest spectrum ...
+#   (or the CLI option: granslepc --scalar complex spectrum ...)
+# On clusters, convert the image to Apptainer (containers/granslepc.def) and launch with
+#   srun --mpi=pmix apptainer exec granslepc.sif granslepc spectrum ...   (see run/slurm/granslepc.sbatch)
+ARG BASE_IMAGE=debian:bookworm-slim
+FROM ${BASE_IMAGE}
+
+ENV DEBIAN_FRONTEND=noninteractive \
+    LANG=C.UTF-8 \
+    LC_ALL=C.UTF-8
+
+# The one list of Debian packages (shared with run/setup); '#' starts a comment. Recommends are left
+# out to keep the image lean, so the Recommends that matter are named here: python3-petsc4py and
+# python3-slepc4py hold the petsc4py/slepc4py shims in /usr/lib/python3/dist-packages that load the
+# build PETSC_DIR/SLEPC_DIR point at (the -real/-complex packages only fill /usr/lib/petscdir).
+COPY run/debian-packages.txt /tmp/debian-packages.txt
+RUN set -eux; \
+    apt-get update; \
+    { sed -e 's/#.*//' /tmp/debian-packages.txt; echo python3-petsc4py python3-slepc4py; } \
+        | xargs apt-get install -y --no-install-recommends; \
+    apt-get clean; \
+    rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /tmp/debian-packages.txt
+
+# granslepc itself: only what the package build needs, so edits elsewhere do not invalidate the layer.
+# No PyPI inside the build: Debian's setuptools builds it, the dependencies are the Debian packages.
+COPY pyproject.toml README.md /src/granslepc/
+COPY granslepc/ /src/granslepc/granslepc/
+RUN set -eux; \
+    PIP_NO_INDEX=1 PIP_ROOT_USER_ACTION=ignore pip install --no-deps --no-build-isolation --no-cache-dir \
+        --break-system-packages /src/granslepc; \
+    rm -rf /src; \
+    python3 -m granslepc.petsc_env record
+
+# Default: Debian's real-scalar build; GRANSLEPC_SCALAR=complex (or --scalar complex) selects the
+# recorded complex build instead (granslepc.petsc_env.select overrides PETSC_DIR/SLEPC_DIR then).
+# PYTHONNOUSERSITE: no ~/.local packages (Apptainer mounts the user's home) shadowing Debian's numpy.
+# OpenMPI: mpirun as root is fine in a container, containers often see fewer cores than ranks, and
+# the default seccomp profile of docker/podman forbids the cross-process copies (CMA) of the shared-memory
+# transport on many hosts ("Read -1, expected ..., errno = 1"): copy through shared memory instead.
+ENV PETSC_DIR=/usr/lib/petscdir/petsc3.18/x86_64-linux-gnu-real \
+    SLEPC_DIR=/usr/lib/slepcdir/slepc3.18/x86_64-linux-gnu-real \
+    MPLBACKEND=Agg \
+    PYTHONNOUSERSITE=1 \
+    OMPI_ALLOW_RUN_AS_ROOT=1 \
+    OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    OMPI_MCA_rmaps_base_oversubscribe=1 \
+    OMPI_MCA_btl_vader_single_copy_mechanism=none
+
+WORKDIR /work
+ENTRYPOINT ["granslepc"]
+CMD ["--help"]

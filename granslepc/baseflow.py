@@ -1,0 +1,251 @@
+"""Steady uniform flows down the incline (paper section 3): shooting on the slip velocity.
+
+For (theta, nu0(0)) the state (nu0, u0, T0, T0') starts from the wall values (eqs 3.8-3.9) of the slip
+velocity u_s and is integrated with the ODEs derived in :mod:`granslepc.linearization` (eqs 3.3-3.5).
+The conductive heat flux f3 T0^1/2 T0' must vanish far from the plane (eq 3.6). Far from the plane it is
+constant up to O(nu0^2), so each shot is integrated until nu0 has decayed to ``NU_CUT`` nu0(0); there the
+sign of T0' says whether u_s was too large (heat flows to infinity) or too small (T0 collapses first).
+u_s is bracketed on a geometric scan, narrowed by bisection on that sign, then located by Brent's method
+on the continuous residual T0'/T0 at the cut. Beyond the cut the profiles continue analytically
+(T0 = const, nu0 exponential): the neglected terms are O(nu0^2) there.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from . import linearization as lin
+from . import model
+from .model import Material
+
+NU_CUT = 1e-9          # nu0 / nu0(0) where the far field starts
+RTOL, ATOL = 1e-11, 1e-14
+Z_LIMIT = 5000.0       # a flow not decayed by then is "thickness diverging"
+U_SLIP_RANGE = (1e-4, 1e5)
+
+
+class NoSteadyFlow(ValueError):
+    """No steady uniform flow exists for these parameters; the message says why."""
+
+
+def check_angle(theta_deg: float) -> None:
+    if not (isinstance(theta_deg, (int, float)) and 0.0 < theta_deg < 90.0):
+        raise ValueError(f"theta must be in (0, 90) degrees, got {theta_deg!r}")
+
+
+def check_wall_density(material: Material, nu_wall: float) -> None:
+    if not (isinstance(nu_wall, (int, float)) and 0.0 < nu_wall < material.nu_m):
+        raise ValueError(f"nu_wall (nu0 at the plane) must be in (0, nu_m = {material.nu_m}), got {nu_wall!r}")
+
+
+_RHS_FUNCTIONS = ("f1", "f2", "f3", "f5")
+_WALL_FUNCTIONS = ("f1", "f3", "f6", "f7")
+
+
+def _symbols_for(names, max_order):
+    return [sp.Symbol(f"{name}_{order}") for name in names for order in range(max_order + 1)]
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled():
+    """Scalar (math-module) right-hand side and wall values in terms of the f_i values."""
+    rhs = lin.base_flow_rhs()
+    args = (lin.NU, lin.T, lin.TP, lin.g.theta, lin.g.e, *_symbols_for(_RHS_FUNCTIONS, 1))
+    rhs_fn = sp.lambdify(args, [lin.to_symbols(rhs[key]) for key in ("dnu", "du", "d2T")], modules="math",
+                         cse=True)
+    wall = lin.base_flow_wall_values()
+    wall_args = (lin.U_SLIP, lin.g.theta, lin.g.e_w, lin.g.phi, *_symbols_for(_WALL_FUNCTIONS, 0))
+    wall_fn = sp.lambdify(wall_args, [lin.to_symbols(wall["T0"]), lin.to_symbols(wall["dT0"])], modules="math")
+    return rhs_fn, wall_fn
+
+
+@dataclasses.dataclass
+class _Shot:
+    kind: str            # 'over' (u_s too large), 'under' (too small), 'dense' (nu0 reached packing)
+    residual: float      # T0'/T0 at the cut (or at Z_LIMIT); -inf where T0 collapsed or nu0 packed
+    solution: object = None
+    z_cut: float = math.nan
+
+
+def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dense: bool = False) -> _Shot:
+    rhs_fn, wall_fn = _compiled()
+    fvals = model.scalar_evaluator(material, _RHS_FUNCTIONS, 1)
+    e = material.e
+    T_wall, dT_wall = wall_fn(u_slip, theta, material.e_w, material.phi,
+                              *model.scalar_evaluator(material, _WALL_FUNCTIONS, 0)(nu_wall))
+    nu_dense = material.nu_singular * (1 - 1e-6)
+
+    def rhs(z, s):
+        nu, _, T, Tp, _ = s
+        if T <= 0.0 or not (0.0 < nu < nu_dense):
+            return [0.0, 0.0, 0.0, 0.0, 0.0]
+        dnu, du, d2T = rhs_fn(nu, T, Tp, theta, e, *fvals(nu))
+        return [dnu, du, Tp, d2T, nu]
+
+    def decayed(z, s):
+        return s[0] - NU_CUT * nu_wall
+
+    def collapsed(z, s):
+        return s[2] - 1e-9 * T_wall
+
+    def packed(z, s):
+        return s[0] - nu_dense
+
+    for event in (decayed, collapsed, packed):
+        event.terminal = True
+    decayed.direction = collapsed.direction = -1
+    packed.direction = 1
+    sol = solve_ivp(rhs, (0.0, Z_LIMIT), [nu_wall, u_slip, T_wall, dT_wall, 0.0], method="DOP853",
+                    rtol=RTOL, atol=ATOL, events=(decayed, collapsed, packed), dense_output=dense)
+    if sol.t_events[0].size:
+        z_cut, state = sol.t_events[0][0], sol.y_events[0][0]
+        kind = "over" if state[3] > 0 else "under"
+        return _Shot(kind, state[3] / state[2], sol, z_cut)
+    if sol.t_events[2].size:
+        return _Shot("dense", -math.inf, sol)
+    if sol.t_events[1].size or sol.status < 0:
+        return _Shot("under", -math.inf, sol)
+    state = sol.y[:, -1]  # nu0 not decayed by Z_LIMIT
+    return _Shot("over" if state[3] > 0 else "under", state[3] / state[2], sol)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class BaseFlow:
+    """A steady uniform flow: controls (theta, nu0(0)), shooting result and derived (h, nubar)."""
+
+    material: Material
+    theta_deg: float
+    nu_wall: float
+    u_slip: float
+    T_wall: float
+    h: float
+    nubar: float
+    nu_max: float
+    z_nu_max: float
+    z_cut: float
+    _solution: object = dataclasses.field(repr=False)
+
+    @property
+    def theta(self) -> float:
+        return math.radians(self.theta_deg)
+
+    @property
+    def inverted(self) -> bool:
+        """Density maximum inside the flow rather than at the plane (paper section 3.2)."""
+        return self.z_nu_max > 0.0
+
+    def summary(self) -> dict:
+        return {"theta_deg": self.theta_deg, "nu_wall": self.nu_wall, "u_slip": self.u_slip,
+                "T_wall": self.T_wall, "h": self.h, "nubar": self.nubar, "inverted": self.inverted}
+
+    def state(self, z) -> tuple:
+        """(nu0, u0, T0, T0') at heights z >= 0."""
+        z = np.asarray(z, dtype=float)
+        if np.any(z < 0):
+            raise ValueError("z must be >= 0")
+        near = z <= self.z_cut
+        out = np.empty((4,) + z.shape)
+        if near.any():
+            out[:, near] = self._solution.sol(z[near])[:4]
+        far = ~near
+        if far.any():
+            nu_c, u_c, T_c, _, _ = self._solution.sol(self.z_cut)
+            decay = math.cos(self.theta) / T_c
+            f2_0 = model.constitutive(self.material, 0.0)["f2"][0]
+            nu = nu_c * np.exp(-decay * (z[far] - self.z_cut))
+            out[0, far] = nu
+            out[1, far] = u_c + math.tan(self.theta) * math.sqrt(T_c) / f2_0 * (nu_c - nu) / decay
+            out[2, far] = T_c
+            out[3, far] = 0.0
+        return tuple(out)
+
+    def profiles(self, z) -> dict:
+        """Base-flow fields and their exact first derivatives (from the ODE right-hand sides)."""
+        nu, u, T, Tp = self.state(z)
+        fvals = model.constitutive(self.material, nu)
+        rhs = lin.evaluate_base_flow_rhs((nu, u, T, Tp), fvals,
+                                         (self.theta, self.material.e, self.material.e_w, self.material.phi))
+        return {"z": np.asarray(z, dtype=float), "nu0": nu, "u0": u, "T0": T, "dT0": Tp,
+                "dnu0": rhs["dnu"], "du0": rhs["du"], "d2T0": rhs["d2T"]}
+
+
+def solve(material: Material, theta_deg: float, nu_wall: float) -> BaseFlow:
+    """The steady uniform flow at inclination theta (degrees) and wall density nu0(0) (section 3.1)."""
+    check_angle(theta_deg)
+    check_wall_density(material, nu_wall)
+    theta = math.radians(theta_deg)
+    u_root = _shoot_root(material, theta, nu_wall)
+    shot = _shoot(material, theta, nu_wall, u_root, dense=True)
+    if not math.isfinite(shot.z_cut):
+        raise NoSteadyFlow(f"no steady flow at theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}: the thickness "
+                           f"diverges (nu0 has not decayed by z = {Z_LIMIT:g}); the inclination is above the "
+                           f"steady-flow range")
+    return _characterise(material, theta_deg, nu_wall, u_root, shot)
+
+
+def _shoot_root(material, theta, nu_wall) -> float:
+    where = f"theta = {math.degrees(theta):.6g} deg, nu_wall = {nu_wall:.6g}"
+    lo = hi = None
+    u = U_SLIP_RANGE[0]
+    kinds = []
+    while u <= U_SLIP_RANGE[1]:
+        shot = _shoot(material, theta, nu_wall, u)
+        kinds.append(shot.kind)
+        if shot.kind in ("under", "dense"):
+            lo = (u, shot)
+        elif shot.kind == "over":
+            hi = (u, shot)
+            break
+        u *= 4.0
+    if hi is None:
+        raise NoSteadyFlow(f"no steady flow at {where}: for every slip velocity in {U_SLIP_RANGE} the "
+                           f"temperature collapses (T0 -> 0) or the density reaches nu_m before the far field")
+    if lo is None:
+        raise NoSteadyFlow(f"no steady flow at {where}: even the smallest slip velocity sends heat to infinity")
+    (a, sa), (b, sb) = lo, hi
+    while not math.isfinite(sa.residual):
+        mid = math.sqrt(a * b)
+        if (b - a) < 1e-14 * b:
+            raise NoSteadyFlow(f"no steady flow at {where}: the temperature collapses for every slip velocity "
+                               f"below u_s = {b:.15g}, where heat escapes to infinity (no decaying solution)")
+        sm = _shoot(material, theta, nu_wall, mid)
+        if sm.kind == "over":
+            b, sb = mid, sm
+        else:
+            a, sa = mid, sm
+    return brentq(lambda u: _shoot(material, theta, nu_wall, u).residual, a, b, xtol=1e-15, rtol=1e-15,
+                  maxiter=200)
+
+
+def _characterise(material, theta_deg, nu_wall, u_slip, shot) -> BaseFlow:
+    sol = shot.solution
+    z_nodes = sol.t
+    nu_nodes = sol.y[0]
+    i_max = int(np.argmax(nu_nodes))
+    z_max = 0.0
+    nu_max = nu_wall
+    if i_max > 0:
+        from scipy.optimize import minimize_scalar
+        lo, hi = z_nodes[max(i_max - 1, 0)], z_nodes[min(i_max + 1, len(z_nodes) - 1)]
+        res = minimize_scalar(lambda z: -sol.sol(z)[0], bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-12})
+        z_max, nu_max = float(res.x), float(-res.fun)
+    level = 0.01 * nu_max
+    above = np.nonzero(nu_nodes >= level)[0]
+    j = above[-1]
+    if j + 1 >= len(z_nodes):
+        raise NoSteadyFlow("density never drops to 1% of its maximum")
+    h = brentq(lambda z: sol.sol(z)[0] - level, z_nodes[j], z_nodes[j + 1], xtol=1e-13)
+    if h < 1.0:
+        raise NoSteadyFlow(f"no steady flow at theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}: the flow is "
+                           f"thinner than a grain (h = {h:.3g} < 1); the inclination is below the steady-flow range")
+    nubar = float(sol.sol(h)[4] / h)
+    T_wall = float(sol.y[2][0])
+    return BaseFlow(material, float(theta_deg), float(nu_wall), float(u_slip), T_wall, float(h), nubar,
+                    float(nu_max), float(z_max), float(shot.z_cut), sol)

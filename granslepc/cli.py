@@ -1,0 +1,218 @@
+"""Command line: granslepc {info, baseflow, spectrum, demo}. Bad input exits with code 2 and writes nothing.
+
+PETSc/SLEPc options (-eps_*, -st_*, -pc_*, -ksp_*, -mat_*, -log_view, ...) anywhere on the line are passed
+to PETSc's options database.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+from . import __version__, petsc_env
+
+PETSC_PREFIXES = ("-eps_", "-st_", "-pc_", "-ksp_", "-mat_", "-log", "-options_", "-malloc", "-info", "-bv_", "-ds_",
+                  "-rg_", "-fn_")
+DEMO = {"e": 0.6, "phi": 0.05, "h": 12.8, "nubar": 0.13, "k": 0.2, "guess": (21.27, 0.0615)}
+
+
+def _split_petsc(argv):
+    """(granslepc arguments, PETSc options with their values)."""
+    ours, petsc = [], []
+    i = 0
+    while i < len(argv):
+        if argv[i].startswith(PETSC_PREFIXES):
+            petsc.append(argv[i])
+            if i + 1 < len(argv) and not argv[i + 1].startswith("-"):
+                i += 1
+                petsc.append(argv[i])
+        else:
+            ours.append(argv[i])
+        i += 1
+    return ours, petsc
+
+
+def _material_args(p):
+    g = p.add_argument_group("material (paper section 2)")
+    g.add_argument("--e", type=float, default=0.6, help="restitution coefficient, 0 < e <= 1 (default 0.6)")
+    g.add_argument("--e-w", type=float, default=None, help="particle-wall restitution (default: e)")
+    g.add_argument("--phi", type=float, default=0.05, help="wall parameter phi > 0 (default 0.05)")
+    g.add_argument("--nu-m", type=float, default=0.6, help="maximum solid fraction (default 0.6)")
+    g.add_argument("--g0", default="lun-savage", help="radial distribution: lun-savage | carnahan-starling")
+    g.add_argument("--bulk-viscosity", default="table1", help="f0: table1 (paper) | lun (Lun et al. 1984)")
+    b = p.add_argument_group("base flow: either --theta and --nu-wall, or --h and --nubar")
+    b.add_argument("--theta", type=float, help="inclination in degrees, 0 < theta < 90")
+    b.add_argument("--nu-wall", type=float, help="density at the plane nu0(0), 0 < nu_wall < nu_m")
+    b.add_argument("--h", type=float, help="flow thickness (1%% of max density), in grain diameters")
+    b.add_argument("--nubar", type=float, help="mean density over [0, h]")
+    b.add_argument("--guess", type=float, nargs=2, metavar=("THETA", "NU_WALL"),
+                   help="starting point of the (h, nubar) inversion")
+    b.add_argument("--tol", type=float, default=1e-8, help="relative tolerance on (h, nubar) (default 1e-8)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+
+
+def _spectrum_args(p):
+    g = p.add_argument_group("stability problem and discretization")
+    g.add_argument("--k", type=float, required=p.prog.endswith("spectrum"), help="transverse wavenumber k > 0")
+    g.add_argument("--nev", type=int, default=4, help="eigenvalues requested from SLEPc (default 4)")
+    g.add_argument("--target", type=float, default=0.5, help="shift: eigenvalues with real part nearest (0.5)")
+    g.add_argument("--n", type=int, default=400, help="grid points (default 400; the check uses 0.75 n)")
+    g.add_argument("--method", default="fd", help="fd (sparse FD + SLEPc) | cheb (dense Chebyshev + QZ)")
+    g.add_argument("--order", type=int, default=8, help="finite-difference order: 2, 4, 6, 8, 10 (default 8)")
+    g.add_argument("--z-max", type=float, help="domain height (default max(5 h, 15 / k))")
+    g.add_argument("--z-h", type=float, help="half the points lie below z_h (default h)")
+    g.add_argument("--farfield", default="exact", help="exact (decaying subspace) | paper (d/dz = -k)")
+    p.add_argument("-o", "--output", help="HDF5 result file")
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="granslepc", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"granslepc {__version__}")
+    p.add_argument("--scalar", choices=petsc_env.SCALARS, help="PETSc build: real (default) or complex")
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("info", help="versions, scalar type and direct solvers")
+    _material_args(sub.add_parser("baseflow", help="steady uniform flow (section 3)"))
+    sp = sub.add_parser("spectrum", help="rightmost eigenvalues of the transverse modes (section 4)")
+    _material_args(sp)
+    _spectrum_args(sp)
+    dp = sub.add_parser("demo", help="the paper's point B (e 0.6, phi 0.05, h 12.8, nubar 0.13, k 0.2)")
+    dp.add_argument("-o", "--output-dir", default="demo-output", help="folder for demo.h5 and PNGs")
+    dp.add_argument("--n", type=int, default=400)
+    return p
+
+
+def _material(a):
+    from .model import Material
+    return Material(e=a.e, phi=a.phi, e_w=a.e_w, nu_m=a.nu_m, g0=a.g0, bulk_viscosity=a.bulk_viscosity)
+
+
+def _baseflow(a, material):
+    from . import baseflow, inverse
+    by_angle = a.theta is not None or a.nu_wall is not None
+    by_shape = a.h is not None or a.nubar is not None
+    if by_angle == by_shape or (by_angle and None in (a.theta, a.nu_wall)) or (by_shape and None in (a.h, a.nubar)):
+        raise ValueError("give either --theta and --nu-wall, or --h and --nubar")
+    if by_angle:
+        return baseflow.solve(material, a.theta, a.nu_wall)
+    return inverse.solve(material, a.h, a.nubar, tol=a.tol, guess=a.guess)
+
+
+def cmd_info(a, petsc_argv):
+    import h5py
+    import mpi4py
+    import numpy
+    PETSc, SLEPc = petsc_env.import_petsc(a.scalar, petsc_argv)
+    import petsc4py
+    import slepc4py
+    solvers = []
+    for name in ("mumps", "superlu_dist"):
+        solvers.append(name) if PETSc.Sys.hasExternalPackage(name) else None
+    info = {"granslepc": __version__, "petsc": ".".join(map(str, PETSc.Sys.getVersion())),
+            "slepc": ".".join(map(str, SLEPc.Sys.getVersion())), "petsc4py": petsc4py.__version__,
+            "slepc4py": slepc4py.__version__, "mpi4py": mpi4py.__version__, "h5py": h5py.__version__,
+            "numpy": numpy.__version__, "scalar_type": numpy.dtype(PETSc.ScalarType).name,
+            "direct_solvers": solvers, "PETSC_DIR": os.environ.get("PETSC_DIR")}
+    for key, value in info.items():
+        print(f"{key:15s} {value}")
+    return 0
+
+
+def cmd_baseflow(a, petsc_argv):
+    flow = _baseflow(a, _material(a))
+    s = flow.summary()
+    if a.json:
+        print(json.dumps(s))
+    else:
+        for key, value in s.items():
+            print(f"{key:10s} {value}")
+    return 0
+
+
+def _check_spectrum_args(a):
+    from .spectrum import check_resolution
+    if not (isinstance(a.k, float) and math.isfinite(a.k) and a.k > 0):
+        raise ValueError(f"k must be > 0, got {a.k!r}")
+    check_resolution(a.method, a.n, a.order)
+    if a.nev < 1:
+        raise ValueError(f"nev must be >= 1, got {a.nev}")
+    if a.output and not os.path.isdir(os.path.dirname(os.path.abspath(a.output))):
+        raise ValueError(f"output folder of {a.output!r} does not exist")
+
+
+def run_spectrum(a, petsc_argv, material=None, flow=None):
+    from . import spectrum
+    from .operator import StabilityProblem
+    _check_spectrum_args(a)
+    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    material = material or _material(a)
+    flow = flow or _baseflow(a, material)
+    real = PETSc.ScalarType().dtype.kind != "c"
+    problem = StabilityProblem(flow, a.k, farfield=a.farfield, real=real)
+    result = spectrum.compute(problem, method=a.method, n=a.n, order=a.order, z_max=a.z_max, z_h=a.z_h,
+                              nev=a.nev, target=a.target, comm=PETSc.COMM_WORLD)
+    rank = PETSc.COMM_WORLD.getRank()
+    params = {"k": a.k, "kx": 0.0, "farfield": a.farfield, "method": a.method, "n": a.n, "order": a.order}
+    if a.output and rank == 0:
+        from .results import write_spectrum
+        write_spectrum(a.output, result, params)
+    return flow, result, rank
+
+
+def _report(flow, result, as_json):
+    eig = [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "physical": m.physical,
+            "residual": m.residual} for m in result.modes]
+    summary = {"baseflow": flow.summary(), "eigenvalues": eig, **{k: v for k, v in result.info.items()}}
+    if as_json:
+        print(json.dumps(summary))
+        return
+    print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
+                                    for k, v in flow.summary().items()))
+    info = result.info
+    print(f"{info['solver']}: {info['converged']} converged of {info['requested']} requested "
+          f"(all converged: {info['all_converged']}); n = {info['n']} vs {info['n_coarse']}, z_max = {info['z_max']:.4g}")
+    print(f"{'Re sigma':>16s} {'Im sigma':>16s} {'error':>10s} {'residual':>10s}  kind")
+    for m in result.modes:
+        kind = "physical" if m.physical else "spurious/unconverged"
+        print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {kind}")
+
+
+def cmd_spectrum(a, petsc_argv):
+    flow, result, rank = run_spectrum(a, petsc_argv)
+    if rank == 0:
+        _report(flow, result, a.json)
+    return 0
+
+
+def cmd_demo(a, petsc_argv):
+    os.makedirs(a.output_dir, exist_ok=True)
+    ns = argparse.Namespace(scalar=a.scalar, e=DEMO["e"], phi=DEMO["phi"], e_w=None, nu_m=0.6, g0="lun-savage",
+                            bulk_viscosity="table1", theta=None, nu_wall=None, h=DEMO["h"], nubar=DEMO["nubar"],
+                            guess=DEMO["guess"], tol=1e-8, k=DEMO["k"], nev=4, target=0.5, n=a.n, method="fd",
+                            order=8, z_max=None, z_h=None, farfield="exact",
+                            output=os.path.join(a.output_dir, "demo.h5"), json=False)
+    print("granslepc demo: the paper's point B (e = 0.6, phi = 0.05, h = 12.8, nubar = 0.13), k = 0.2", flush=True)
+    flow, result, rank = run_spectrum(ns, petsc_argv)
+    if rank == 0:
+        _report(flow, result, False)
+        from .plot import plot_demo
+        png = plot_demo(result, os.path.join(a.output_dir, "demo.png"))
+        print(f"wrote {ns.output} and {png}")
+    return 0
+
+
+COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum, "demo": cmd_demo}
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    ours, petsc_argv = _split_petsc(argv)
+    parser = build_parser()
+    a = parser.parse_args(ours)
+    from .baseflow import NoSteadyFlow
+    try:
+        return COMMANDS[a.command](a, petsc_argv)
+    except (ValueError, NoSteadyFlow, petsc_env.PetscUnavailable) as exc:
+        print(f"granslepc: error: {exc}", file=sys.stderr)
+        return 2

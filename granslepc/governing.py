@@ -1,0 +1,93 @@
+"""The governing equations (2.1)-(2.3) with the closure (2.4)-(2.8), and the wall conditions (2.10)-(2.11),
+written symbolically (sympy) for arbitrary fields nu, (u, v, w), T of (x, y, z, t).
+
+Non-dimensional variables (paper eq 2.9 ff.): rho_p = d = g = 1. The constitutive functions f_i are
+abstract functions of nu whose k-th derivative is the function ``f_i_k``; the model module gives their values.
+The plane is z = 0 with normal n = e_z pointing into the flow; gravity is (sin theta, 0, -cos theta).
+
+Residual signs follow the rows of the paper's appendix A.2 (so that the generated matrices compare entry
+by entry): mass and wall rows as "left - right", momentum and energy rows as "right - left".
+"""
+from __future__ import annotations
+
+import functools
+
+import sympy as sp
+
+x, y, z, t = sp.symbols("x y z t", real=True)
+COORDS = (x, y, z)
+theta, e, e_w, phi = sp.symbols("theta e e_w phi", positive=True)
+FIELDS = ("nu", "u", "v", "w", "T")
+EQUATIONS = ("mass", "x-momentum", "y-momentum", "z-momentum", "energy")
+WALL_CONDITIONS = ("no-penetration", "x-slip stress", "y-slip stress", "wall energy flux")
+
+
+@functools.lru_cache(maxsize=None)
+def constitutive_function(name: str, order: int = 0):
+    """Abstract f_i with d/dnu f_i_k = f_i_(k+1)."""
+
+    def fdiff(self, argindex=1):
+        return constitutive_function(name, order + 1)(self.args[0])
+
+    return type(f"{name}_{order}", (sp.Function,), {"nargs": 1, "fdiff": fdiff})
+
+
+def f(name: str, nu):
+    return constitutive_function(name)(nu)
+
+
+def closure(nu, T):
+    """Pressure, viscosities, conductivity and dissipation (eqs 2.5-2.7)."""
+    sqrtT = sp.sqrt(T)
+    return {
+        "P": f("f1", nu) * T,
+        "eta": f("f2", nu) * sqrtT,
+        "xi": f("f0", nu) * sqrtT,
+        "K": f("f3", nu) * sqrtT,
+        "gamma": (1 - e**2) * f("f5", nu) * T ** sp.Rational(3, 2),
+        "eta_wall": phi * f("f6", nu) * sqrtT,
+        "gamma_wall": (1 - e_w**2) * f("f7", nu) * T ** sp.Rational(3, 2),
+    }
+
+
+def stress(vel, nu, T):
+    """Sigma = -(P - xi div u) I + 2 eta S, with S the deviatoric rate of strain (eq 2.4)."""
+    c = closure(nu, T)
+    grad = sp.Matrix(3, 3, lambda i, j: sp.diff(vel[j], COORDS[i]))  # grad[i, j] = d u_j / d x_i
+    div = grad.trace()
+    strain = (grad + grad.T) / 2 - div / 3 * sp.eye(3)
+    return -(c["P"] - c["xi"] * div) * sp.eye(3) + 2 * c["eta"] * strain, grad
+
+
+def heat_flux(nu, T):
+    """q = -K grad T (eq 2.5; the paper drops the grad-nu contribution)."""
+    return [-closure(nu, T)["K"] * sp.diff(T, xi) for xi in COORDS]
+
+
+def equations(nu, vel, T):
+    """Residuals of mass, momentum (x, y, z) and energy conservation (eqs 2.1-2.3)."""
+    gravity = (sp.sin(theta), 0, -sp.cos(theta))
+    sigma, grad = stress(vel, nu, T)
+    q = heat_flux(nu, T)
+
+    def material(a):
+        return sp.diff(a, t) + sum(vel[j] * sp.diff(a, COORDS[j]) for j in range(3))
+
+    mass = sp.diff(nu, t) + sum(sp.diff(nu * vel[j], COORDS[j]) for j in range(3))
+    momentum = [nu * gravity[i] + sum(sp.diff(sigma[j, i], COORDS[j]) for j in range(3)) - nu * material(vel[i])
+                for i in range(3)]
+    production = sum(sigma[i, j] * grad[i, j] for i in range(3) for j in range(3))
+    energy = (production - sum(sp.diff(q[j], COORDS[j]) for j in range(3)) - closure(nu, T)["gamma"]
+              - sp.Rational(3, 2) * nu * material(T))
+    return [mass, *momentum, energy]
+
+
+def wall_conditions(nu, vel, T):
+    """Residuals at z = 0 (eqs 2.10-2.11 with n = e_z): w = 0, the tangential traction equals eta* times the
+    slip velocity (vector form of t.Sigma.n = eta* |u_s|), and q.n = (u.Sigma).n - gamma*."""
+    c = closure(nu, T)
+    sigma, _ = stress(vel, nu, T)
+    q = heat_flux(nu, T)
+    work = sum(vel[i] * sigma[i, 2] for i in range(3))
+    return [vel[2], sigma[0, 2] - c["eta_wall"] * vel[0], sigma[1, 2] - c["eta_wall"] * vel[1],
+            q[2] - work + c["gamma_wall"]]

@@ -1,0 +1,80 @@
+"""Inverse map (h, nubar) -> (theta, nu0(0)) of steady uniform flows (paper section 3.2: the map is univocal).
+
+A damped Newton iteration on r(theta, log nu0(0)) = (log h - log h*, nubar - nubar*), with a
+finite-difference Jacobian and step halving whenever a trial point has no steady flow or does not reduce
+|r|. Converged when |h - h*| <= tol h* and |nubar - nubar*| <= tol nubar*.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import baseflow
+from .baseflow import BaseFlow, NoSteadyFlow
+from .model import Material
+
+DEFAULT_GUESS = (20.5, 0.1)
+
+
+def check_target(h: float, nubar: float, material: Material) -> None:
+    if not (isinstance(h, (int, float)) and 1.0 <= h < baseflow.Z_LIMIT):
+        raise ValueError(f"h must be in [1, {baseflow.Z_LIMIT:g}) grain diameters, got {h!r}")
+    if not (isinstance(nubar, (int, float)) and 0.0 < nubar < material.nu_m):
+        raise ValueError(f"nubar must be in (0, nu_m = {material.nu_m}), got {nubar!r}")
+
+
+def _residual(flow: BaseFlow, h: float, nubar: float) -> np.ndarray:
+    return np.array([math.log(flow.h / h), flow.nubar - nubar])
+
+
+def _flow(material, x):
+    theta, log_nu = x
+    nu_wall = math.exp(log_nu)
+    if not (0.0 < theta < 90.0 and nu_wall < material.nu_m):
+        raise NoSteadyFlow("outside the control-parameter range")
+    return baseflow.solve(material, float(theta), nu_wall)
+
+
+def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=None,
+          max_iter: int = 40) -> BaseFlow:
+    """The steady flow of thickness h and mean density nubar; NoSteadyFlow if Newton cannot reach it."""
+    check_target(h, nubar, material)
+    theta0, nu0 = guess or DEFAULT_GUESS
+    x = np.array([theta0, math.log(nu0)])
+    try:
+        flow = _flow(material, x)
+    except NoSteadyFlow as exc:
+        raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
+    r = _residual(flow, h, nubar)
+    steps = np.array([1e-4, 1e-5])
+    for _ in range(max_iter):
+        if abs(flow.h - h) <= tol * h and abs(flow.nubar - nubar) <= tol * nubar:
+            return flow
+        J = np.empty((2, 2))
+        for j in range(2):
+            dx = np.zeros(2)
+            dx[j] = steps[j]
+            try:
+                J[:, j] = (_residual(_flow(material, x + dx), h, nubar) - r) / steps[j]
+            except NoSteadyFlow:
+                J[:, j] = (r - _residual(_flow(material, x - dx), h, nubar)) / steps[j]
+        step = -np.linalg.solve(J, r)
+        step *= min(1.0, 2.0 / max(abs(step[0]), 1e-300), 0.5 / max(abs(step[1]), 1e-300))  # trust region
+        lam = 1.0
+        while lam > 1e-4:
+            try:
+                trial = _flow(material, x + lam * step)
+                r_trial = _residual(trial, h, nubar)
+                if np.linalg.norm(r_trial) < np.linalg.norm(r):
+                    break
+            except NoSteadyFlow:
+                pass
+            lam /= 2
+        else:
+            break
+        x, flow, r = x + lam * step, trial, r_trial
+    raise NoSteadyFlow(f"no steady flow found with h = {h}, nubar = {nubar} (Newton stopped at theta = "
+                       f"{x[0]:.6g} deg, nu_wall = {math.exp(x[1]):.6g}: h = {flow.h:.6g}, nubar = {flow.nubar:.6g}); "
+                       f"(h, nubar) is probably outside the steady-flow domain for e = {material.e}, "
+                       f"phi = {material.phi}")

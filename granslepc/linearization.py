@@ -1,0 +1,206 @@
+"""Symbolic derivation of the base-flow ODEs (section 3.1) and of the normal-mode linear problem
+(section 4.1, appendix A) from the governing equations of :mod:`granslepc.governing`.
+
+Base flow: nu0(z), u0(z) e_x, T0(z). The x- and z-momentum balances give the first integral
+Sigma_xz0 + tan(theta) Sigma_zz0 = 0 (stresses vanish as z -> infinity), so the state (nu0, u0, T0, T0')
+obeys nu0' = F_nu, u0' = F_u, T0'' = F_T (paper eqs 3.3-3.5, with tan^2 theta in 3.5).
+
+Perturbation: X = X0(z) + X^(z) exp(sigma t + i kx x + i k y), X = (nu, u, v, w, T). Linearising gives
+    L X^'' + M X^' + (N_A + sigma N_B) X^ = 0        (eq 4.3)
+    Q X^' + R X^ = 0 at z = 0                        (eq 4.4)
+Base-flow derivatives of any order are replaced by total derivatives of the ODE right-hand sides, so the
+coefficients are exact functions of the local state (nu0, u0, T0, T0'), never differences of noisy data.
+
+With kx = 0 the problem is real after v^ = i v~ (row y-momentum and the y-slip condition times -i):
+``real=True`` returns that form.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import sympy as sp
+
+from . import governing as g
+from .model import FUNCTIONS, MAX_ORDER
+
+sigma, k, kx = sp.symbols("sigma k k_x")
+NU, U, T, TP = sp.symbols("nu0 u0 T0 dT0")
+STATE = (NU, U, T, TP)
+PARAMETERS = (g.theta, g.e, g.e_w, g.phi, k, kx)
+F_SYMBOLS = tuple(sp.Symbol(f"{name}_{order}") for name in FUNCTIONS for order in range(MAX_ORDER + 1))
+
+
+def to_symbols(expr):
+    """Replace the applied constitutive functions f_i_k(nu0) by plain symbols f_i_k (for lambdify)."""
+    return expr.replace(lambda a: isinstance(a, sp.Function) and type(a).__name__ in _F_NAMES,
+                        lambda a: sp.Symbol(type(a).__name__))
+
+
+_F_NAMES = {str(s) for s in F_SYMBOLS}
+
+_nu0, _u0, _T0 = (sp.Function(name)(g.z) for name in ("nu0", "u0", "T0"))
+_HATS = tuple(sp.Function(f"{name}_hat")(g.z) for name in g.FIELDS)
+
+
+def _to_state(expr):
+    """Replace nu0(z), u0(z), T0(z), T0'(z) by the state symbols."""
+    expr = expr.xreplace({sp.Derivative(_T0, g.z): TP})
+    return expr.xreplace({_nu0: NU, _u0: U, _T0: T})
+
+
+def _from_state(expr):
+    return expr.xreplace({TP: sp.Derivative(_T0, g.z)}).xreplace({NU: _nu0, U: _u0, T: _T0})
+
+
+def base_flow_residuals():
+    """Mass, momentum and energy residuals for the steady uniform flow (eqs 3.1-3.2 and 3.3)."""
+    return g.equations(_nu0, (_u0, 0, 0), _T0)
+
+
+@functools.lru_cache(maxsize=None)
+def base_flow_rhs() -> dict:
+    """{'dnu': F_nu, 'du': F_u, 'd2T': F_T} as expressions of the state and f_i_k(nu0)."""
+    res = base_flow_residuals()
+    sigma0, _ = g.stress((_u0, 0, 0), _nu0, _T0)
+    first_integral = sigma0[0, 2] + sp.tan(g.theta) * sigma0[2, 2]
+    dnu, du, d2T = sp.symbols("dnu du d2T")
+    du_expr = sp.solve(first_integral.xreplace({sp.Derivative(_u0, g.z): du}), du)[0]
+    dnu_expr = sp.solve(res[3].xreplace({sp.Derivative(_nu0, g.z): dnu}), dnu)[0]
+    energy = res[4].xreplace({sp.Derivative(_T0, (g.z, 2)): d2T})
+    energy = energy.xreplace({sp.Derivative(_u0, g.z): du_expr}).xreplace({sp.Derivative(_nu0, g.z): dnu_expr})
+    d2T_expr = sp.solve(energy, d2T)[0]
+    return {name: _to_state(expr) for name, expr in (("dnu", dnu_expr), ("du", du_expr), ("d2T", d2T_expr))}
+
+
+U_SLIP = sp.Symbol("u_s", positive=True)
+
+
+@functools.lru_cache(maxsize=None)
+def base_flow_wall_values() -> dict:
+    """{'T0': T0(0), 'dT0': T0'(0)} as functions of nu0(0) and the slip velocity u_s (eqs 3.8-3.9): the wall
+    conditions of governing.wall_conditions applied to the base flow, with u0' from the first integral."""
+    du = _from_state(base_flow_rhs()["du"])
+    wall = [_to_state(sp.sympify(expr).xreplace({sp.Derivative(_u0, g.z): du})).xreplace({U: U_SLIP})
+            for expr in g.wall_conditions(_nu0, (_u0, 0, 0), _T0)]
+    root_T = sp.Symbol("sqrtT", positive=True)
+    T_wall = sp.solve(wall[1].xreplace({T: root_T**2}), root_T)[0] ** 2
+    dT_wall = sp.solve(wall[3].xreplace({T: T_wall}), TP)[0]
+    return {"T0": T_wall, "dT0": sp.simplify(dT_wall)}
+
+
+@functools.lru_cache(maxsize=None)
+def _derivative_substitutions(max_order: int = 3) -> dict:
+    """Derivative(base field, z, n) -> exact expression in nu0, T0, T0' (as functions of z)."""
+    rhs = {key: _from_state(value) for key, value in base_flow_rhs().items()}
+    first = {sp.Derivative(_nu0, g.z): rhs["dnu"], sp.Derivative(_u0, g.z): rhs["du"],
+             sp.Derivative(_T0, (g.z, 2)): rhs["d2T"]}
+    subs = dict(first)
+    for field, lowest in ((_nu0, 1), (_u0, 1), (_T0, 2)):
+        for order in range(lowest + 1, max_order + 1):
+            subs[sp.Derivative(field, (g.z, order))] = sp.diff(subs[sp.Derivative(field, (g.z, order - 1))],
+                                                               g.z).xreplace(first)
+    return subs
+
+
+def _eliminate_base_derivatives(expr):
+    subs = _derivative_substitutions()
+    for key in sorted(subs, key=lambda d: -d.derivative_count):
+        expr = expr.xreplace({key: subs[key]})
+    return _to_state(expr)
+
+
+def _linearise(residuals):
+    eps = sp.Symbol("epsilon")
+    wave = sp.exp(sigma * g.t + sp.I * kx * g.x + sp.I * k * g.y)
+    base = (_nu0, _u0, 0, 0, _T0)
+    nu, u, v, w, temp = (b + eps * h * wave for b, h in zip(base, _HATS))
+    exprs = residuals(nu, (u, v, w), temp)
+    point = {g.x: 0, g.y: 0, g.t: 0}
+    return [sp.diff(expr, eps).subs(eps, 0).subs(point) for expr in exprs]
+
+
+def _coefficients(exprs, orders):
+    """Matrices C_n[i, j] = coefficient of d^n X^_j / dz^n in row i."""
+    jets = [[sp.Symbol(f"X{n}_{j}") for j in range(5)] for n in range(3)]
+    replace = {}
+    for j, hat in enumerate(_HATS):
+        replace[sp.Derivative(hat, (g.z, 2))] = jets[2][j]
+        replace[sp.Derivative(hat, g.z)] = jets[1][j]
+    mats = []
+    rows = [sp.expand(_eliminate_base_derivatives(expr.xreplace(replace).xreplace(
+        {hat: jets[0][j] for j, hat in enumerate(_HATS)}))) for expr in exprs]
+    for n in orders:
+        mats.append(sp.Matrix(len(rows), 5, lambda i, j: rows[i].coeff(jets[n][j])))
+    return mats
+
+
+@functools.lru_cache(maxsize=None)
+def operator_matrices(real: bool = True) -> dict:
+    """Sympy 5x5 L, M, NA, NB (eq 4.3) and 4x5 Q, R (eq 4.4, rows in governing.WALL_CONDITIONS order)."""
+    L, M, N = _coefficients(_linearise(g.equations), (2, 1, 0))
+    Q, R = _coefficients(_linearise(g.wall_conditions), (1, 0))
+    if L.has(sigma) or M.has(sigma):
+        raise AssertionError("sigma multiplies a z-derivative: the problem is not of the form A x = sigma B x")
+    NB = N.diff(sigma)
+    NA = (N - sigma * NB).applyfunc(sp.expand)
+    mats = {"L": L, "M": M, "NA": NA, "NB": NB, "Q": Q, "R": R}
+    if real:
+        col = sp.diag(1, 1, sp.I, 1, 1)
+        rows5, rows4 = sp.diag(1, 1, -sp.I, 1, 1), sp.diag(1, 1, -sp.I, 1)
+        mats = {name: ((rows5 if m.rows == 5 else rows4) * m * col).applyfunc(sp.expand) for name, m in mats.items()}
+        mats = {name: m.subs(kx, 0) for name, m in mats.items()}
+    return mats
+
+
+def _lambdify_entries(matrices: dict, args):
+    entries = [(name, i, j, expr) for name, m in matrices.items()
+               for i in range(m.rows) for j in range(m.cols) if expr_nonzero(expr := m[i, j])]
+    fn = sp.lambdify(args, [to_symbols(expr) for *_, expr in entries], modules="numpy", cse=True)
+    shapes = {name: m.shape for name, m in matrices.items()}
+    return fn, [(name, i, j) for name, i, j, _ in entries], shapes
+
+
+def expr_nonzero(expr) -> bool:
+    return not (expr == 0 or expr.is_zero is True)
+
+
+@functools.lru_cache(maxsize=None)
+def numeric_operator(real: bool = True):
+    """Compiled coefficient functions: see :func:`evaluate_operator`."""
+    return _lambdify_entries(operator_matrices(real), STATE + F_SYMBOLS + PARAMETERS)
+
+
+@functools.lru_cache(maxsize=None)
+def numeric_base_flow_rhs():
+    rhs = base_flow_rhs()
+    names = list(rhs)
+    fn = sp.lambdify(STATE + F_SYMBOLS + PARAMETERS[:4], [to_symbols(rhs[n]) for n in names],
+                     modules="numpy", cse=True)
+    return fn, names
+
+
+def evaluate_operator(state, fvals, params, real: bool = True) -> dict:
+    """Numeric coefficient arrays: name -> (npts, rows, 5), complex unless `real`.
+
+    state: (nu0, u0, T0, dT0) arrays of one shape; fvals: model.constitutive(...) dict at nu0;
+    params: (theta, e, e_w, phi, k, kx).
+    """
+    fn, keys, shapes = numeric_operator(real)
+    npts = np.shape(state[0])
+    values = fn(*state, *_flatten(fvals), *params)
+    dtype = float if real else complex
+    out = {name: np.zeros(npts + shape, dtype=dtype) for name, shape in shapes.items()}
+    for (name, i, j), value in zip(keys, values):
+        value = np.broadcast_to(value, npts)
+        out[name][..., i, j] = value.real if real else value
+    return out
+
+
+def _flatten(fvals):
+    return [fvals[name][order] for name in FUNCTIONS for order in range(MAX_ORDER + 1)]
+
+
+def evaluate_base_flow_rhs(state, fvals, params) -> dict:
+    fn, names = numeric_base_flow_rhs()
+    return dict(zip(names, (np.broadcast_to(v, np.shape(state[0])) for v in fn(*state, *_flatten(fvals), *params))))

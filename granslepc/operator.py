@@ -1,0 +1,120 @@
+"""The linear stability problem of a base flow (paper section 4.1): coefficients of eq (4.3) on given heights
+and the boundary conditions, as declared data (no discretization, no PETSc).
+
+Wall (z = 0), eq (4.4): w = 0 replaces the mass row, the x- and y-slip and the energy-flux conditions
+replace the x-, y-momentum and energy rows; the z-momentum balance is kept at the wall (the paper's first
+extra condition, section 4.2). Far end (z = z_max): the mass balance is kept (the second extra condition);
+the momentum and energy rows are replaced by decay conditions:
+
+* ``farfield='paper'``: d/dz = -kappa for u, v, w, T (eq 4.5, kappa = sqrt(k^2 + kx^2)). Exact for u and T,
+  but the far-field (v, w) system has the double root -kappa (solutions e^{-kz} and z e^{-kz}), so for v, w
+  it holds only as z_max -> infinity.
+* ``farfield='exact'``: the state is projected onto the decaying invariant subspace of the far-field
+  limit of the operator itself (nu0 -> 0, T0' -> 0), computed by an ordered Schur decomposition.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import scipy.linalg
+
+from . import linearization as lin
+from . import model
+from .baseflow import BaseFlow
+from .discretization import BoundaryRow
+
+FARFIELDS = ("exact", "paper")
+NU, U, V, W, T = range(5)
+WALL_REPLACES = (NU, U, V, T)  # rows replaced by governing.WALL_CONDITIONS, in that order
+FAR_BLOCKS = ((U,), (V, W), (T,))  # decoupled far-field blocks
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class StabilityProblem:
+    """Transverse normal modes exp(sigma t + i kx x + i k y) of a base flow (kx = 0: the paper's case)."""
+
+    baseflow: BaseFlow
+    k: float
+    kx: float = 0.0
+    farfield: str = "exact"
+    real: bool = True
+
+    def __post_init__(self):
+        if not (isinstance(self.k, (int, float)) and math.isfinite(self.k) and self.k > 0):
+            raise ValueError(f"k must be > 0 (transverse wavenumber, in 1/d), got {self.k!r}")
+        if self.kx != 0.0:
+            raise ValueError("kx != 0 is derived symbolically but not solved yet: use kx = 0")
+        if self.farfield not in FARFIELDS:
+            raise ValueError(f"farfield must be one of {FARFIELDS}, got {self.farfield!r}")
+
+    @property
+    def kappa(self) -> float:
+        return math.hypot(self.k, self.kx)
+
+    def _params(self):
+        m = self.baseflow.material
+        return (self.baseflow.theta, m.e, m.e_w, m.phi, self.k, self.kx)
+
+    def _coefficients_at(self, state) -> dict:
+        fvals = model.constitutive(self.baseflow.material, state[0])
+        return lin.evaluate_operator(state, fvals, self._params(), real=self.real)
+
+    def coefficients(self, z) -> dict:
+        """L, M, NA, NB of eq (4.3) at heights z: arrays (len(z), 5, 5)."""
+        return self._coefficients_at(self.baseflow.state(z))
+
+    def wall_rows(self) -> list[BoundaryRow]:
+        c = self._coefficients_at(tuple(np.atleast_1d(v) for v in self.baseflow.state([0.0])))
+        return [BoundaryRow(0, eq, c["Q"][0, i], c["R"][0, i]) for i, eq in enumerate(WALL_REPLACES)]
+
+    def far_rows(self) -> list[BoundaryRow]:
+        dtype = float if self.real else complex
+        rows = []
+        for block in FAR_BLOCKS:
+            if self.farfield == "paper":
+                conds = [(np.eye(5, dtype=dtype)[f], self.kappa * np.eye(5, dtype=dtype)[f]) for f in block]
+            else:
+                conds = self._decaying_subspace(block, dtype)
+            rows += [BoundaryRow(-1, eq, Q, R) for eq, (Q, R) in zip(block, conds)]
+        return rows
+
+    def _decaying_subspace(self, block, dtype):
+        """Rows (Q, R) with Q.X' + R.X = 0 iff (X, X') restricted to `block` lies in the decaying subspace."""
+        far_state = (np.zeros(1), np.zeros(1), np.atleast_1d(self.baseflow.state([self.baseflow.z_cut])[2]),
+                     np.zeros(1))
+        c = self._coefficients_at(far_state)
+        idx = np.array(block)
+        m = idx.size
+        L, M, N = (c[name][0][np.ix_(idx, idx)] for name in ("L", "M", "NA"))
+        Linv = np.linalg.inv(L)
+        C = np.block([[np.zeros((m, m)), np.eye(m)], [-Linv @ N, -Linv @ M]])
+        out = "real" if self.real else "complex"
+        _, Z, sdim = scipy.linalg.schur(C, output=out, sort="lhp")
+        if sdim != m:
+            raise RuntimeError(f"far-field block {block} has {sdim} decaying modes, expected {m}")
+        W_rows = Z[:, m:].conj().T  # orthogonal complement of the decaying subspace
+        conds = []
+        for row in W_rows:
+            Q = np.zeros(5, dtype=dtype)
+            R = np.zeros(5, dtype=dtype)
+            R[idx] = row[:m]
+            Q[idx] = row[m:]
+            conds.append((Q, R))
+        return conds
+
+    def scaling(self, z):
+        """(row_scale, col_scale), each (len(z), 5): the density unknown is nu^ = nu0 psi and the mass row is
+        divided by nu0. Far from the plane nu0 -> 0 leaves the mass rows nearly zero, so the pencil has a
+        cluster of ill-conditioned eigenvalues at 0 (density perturbations where there is no mass); in the
+        scaled unknowns they become one exactly semi-simple eigenvalue 0 that Krylov methods see once."""
+        nu0 = np.maximum(self.baseflow.state(z)[0], 1e-300)
+        col = np.ones((nu0.size, 5))
+        col[:, NU] = nu0
+        row = np.ones((nu0.size, 5))
+        row[:, NU] = 1.0 / nu0
+        return row, col
+
+    def boundary_rows(self) -> list[BoundaryRow]:
+        return self.wall_rows() + self.far_rows()
