@@ -1,0 +1,62 @@
+"""Symbolically generated equations (granslepc.linearization) against the paper's, typos corrected."""
+import numpy as np
+import pytest
+
+import paper_appendix
+from granslepc import linearization as lin
+from granslepc import model
+from granslepc.model import Material
+
+rng = np.random.default_rng(7)
+STATES = [(rng.uniform(0.02, 0.5), rng.uniform(0.1, 50), rng.uniform(0.1, 20), rng.uniform(-2, 2),
+           np.radians(rng.uniform(14, 30)), rng.uniform(0.05, 1.0)) for _ in range(5)]
+
+
+@pytest.mark.parametrize("nu, u, T, Tp, theta, k", STATES)
+def test_base_flow_odes_match_paper(nu, u, T, Tp, theta, k):
+    m = Material(e=0.7, phi=0.08, e_w=0.5)
+    f = model.constitutive(m, np.array(nu))
+    got = lin.evaluate_base_flow_rhs((nu, u, T, Tp), f, (theta, m.e, m.e_w, m.phi))
+    np.testing.assert_allclose([got["dnu"], got["du"], got["d2T"]],
+                               paper_appendix.base_flow_rhs(nu, T, Tp, theta, m.e, f), rtol=1e-12)
+
+
+def test_wall_values_match_paper():
+    import sympy as sp
+    m = Material(e=0.7, phi=0.08, e_w=0.5)
+    nu, u, theta = 0.2, 3.0, np.radians(20)
+    f = model.constitutive(m, np.array(nu))
+    subs = {sp.Symbol(f"{n}_0"): float(f[n][0]) for n in ("f1", "f3", "f6", "f7")}
+    subs.update({lin.U_SLIP: u, lin.g.theta: theta, lin.g.e_w: m.e_w, lin.g.phi: m.phi})
+    wall = lin.base_flow_wall_values()
+    got = [float(lin.to_symbols(wall[key]).subs(subs)) for key in ("T0", "dT0")]
+    np.testing.assert_allclose(got, paper_appendix.wall_values(nu, u, theta, m.e_w, m.phi, f), rtol=1e-12)
+
+
+@pytest.mark.parametrize("nu, u, T, Tp, theta, k", STATES)
+def test_generated_operator_matches_appendix(nu, u, T, Tp, theta, k):
+    m = Material(e=0.7, phi=0.08, e_w=0.5)
+    f = model.constitutive(m, np.array([nu]))
+    c = lin.evaluate_operator(tuple(np.array([v]) for v in (nu, u, T, Tp)), f,
+                              (theta, m.e, m.e_w, m.phi, k, 0.0), real=False)
+    sigma = 0.3 - 0.2j
+    f0 = {name: v[:, 0] for name, v in f.items()}
+    L, M, N, Q, R = paper_appendix.appendix_matrices(nu, u, T, Tp, theta, m.e, m.e_w, m.phi, k, sigma, f0)
+    N_gen = c["NA"][0] + sigma * c["NB"][0]
+    for name, got, want in (("L", c["L"][0], L), ("M", c["M"][0], M), ("N", N_gen, N), ("Q", c["Q"][0], Q),
+                            ("R", c["R"][0], R)):
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10 * np.abs(want).max(), err_msg=name)
+
+
+def test_real_formulation_is_the_complex_one_after_v_to_iv():
+    """kx = 0: v^ = i v~ and the y-rows times -i make every coefficient real; eigenvalues are unchanged."""
+    m = Material()
+    st = tuple(np.array([v]) for v in (0.2, 5.0, 3.0, -0.4))
+    f = model.constitutive(m, st[0])
+    p = (np.radians(21), m.e, m.e_w, m.phi, 0.3, 0.0)
+    cr = lin.evaluate_operator(st, f, p, real=True)
+    cc = lin.evaluate_operator(st, f, p, real=False)
+    col = np.diag([1, 1, 1j, 1, 1])
+    for name in ("L", "M", "NA", "NB", "Q", "R"):
+        rows = np.diag([1, 1, -1j, 1, 1][: cc[name].shape[1]])
+        np.testing.assert_allclose(rows @ cc[name][0] @ col, cr[name][0], atol=1e-12, err_msg=name)
