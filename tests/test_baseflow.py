@@ -1,0 +1,63 @@
+import math
+
+import numpy as np
+import pytest
+
+from conftest import POINT_B, flow
+from granslepc import baseflow, inverse, model
+from granslepc import linearization as lin
+from granslepc.model import Material
+
+
+def test_profile_satisfies_odes_and_far_field_condition():
+    b = flow(*POINT_B)
+    z = np.linspace(0, 3 * b.h, 400)
+    p = b.profiles(z)
+    # the dense-output profile obeys the ODEs: compare a centred difference of nu0 with the exact derivative
+    h = 1e-4
+    dnu_fd = (b.state(z[1:] + h)[0] - b.state(z[1:] - h)[0]) / (2 * h)
+    np.testing.assert_allclose(dnu_fd, p["dnu0"][1:], rtol=1e-5, atol=1e-9)
+    # heat flux f3 T^1/2 T' vanishes far from the plane (eq 3.6)
+    f3 = model.constitutive(b.material, p["nu0"])["f3"][0]
+    flux = f3 * np.sqrt(p["T0"]) * p["dT0"]
+    assert abs(flux[-1]) < 1e-8 * abs(flux[0])
+    # wall conditions (3.8): stress f2 T^1/2 u0' = phi f6 T^1/2 u0
+    f = model.constitutive(b.material, np.array(b.nu_wall))
+    assert math.isclose(f["f2"][0] * p["du0"][0], b.material.phi * f["f6"][0] * b.u_slip, rel_tol=1e-10)
+
+
+def test_h_and_nubar_definitions():
+    b = flow(*POINT_B)
+    assert math.isclose(b.state([b.h])[0][0], 0.01 * b.nu_max, rel_tol=1e-8)
+    z = np.linspace(0, b.h, 20001)
+    assert math.isclose(np.trapz(b.state(z)[0], z) / b.h, b.nubar, rel_tol=1e-6)
+    assert b.inverted and b.z_nu_max > 0
+
+
+@pytest.mark.parametrize("h, nubar, guess", [(12.8, 0.13, (21.2, 0.06)), (10.0, 0.13, (20.5, 0.1)),
+                                              (8.0, 0.23, (20.5, 0.1))])
+def test_inverse_map_round_trip(h, nubar, guess):
+    b = inverse.solve(Material(), h, nubar, tol=1e-9, guess=guess)
+    assert abs(b.h - h) <= 1e-9 * h and abs(b.nubar - nubar) <= 1e-9 * nubar
+    again = baseflow.solve(Material(), b.theta_deg, b.nu_wall)
+    assert math.isclose(again.h, h, rel_tol=1e-8) and math.isclose(again.nubar, nubar, rel_tol=1e-8)
+
+
+@pytest.mark.parametrize("theta, nu_wall, why", [(12.0, 0.3, "heat to infinity|thinner than a grain"),
+                                                 (16.0, 0.2, "thinner than a grain"),
+                                                 (22.5, 0.3, "collapses|nu_m")])
+def test_no_steady_flow_is_reported_with_reason(theta, nu_wall, why):
+    with pytest.raises(baseflow.NoSteadyFlow, match=why):
+        baseflow.solve(Material(), theta, nu_wall)
+
+
+@pytest.mark.parametrize("theta, nu_wall, name", [(0.0, 0.1, "theta"), (95.0, 0.1, "theta"), (20.0, 0.6, "nu_wall"),
+                                                  (20.0, -0.1, "nu_wall")])
+def test_bad_controls(theta, nu_wall, name):
+    with pytest.raises(ValueError, match=name):
+        baseflow.solve(Material(), theta, nu_wall)
+
+
+def test_inverse_outside_domain_is_reported():
+    with pytest.raises(baseflow.NoSteadyFlow, match="outside the steady-flow domain|no steady flow"):
+        inverse.solve(Material(), 3.0, 0.02, max_iter=6)
