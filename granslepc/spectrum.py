@@ -1,7 +1,7 @@
 """Spectrum of a stability problem with spurious modes rejected by comparing two resolutions (section 4.2).
 
 The problem is discretized at n and at a coarser n_c = round(COARSE_RATIO n); an eigenvalue of the fine
-problem is physical when the coarse one has an eigenvalue within `match_tol` (absolute + relative) whose
+problem is physical when the coarse one has an eigenvalue within match_tol |sigma| + ABS_MATCH whose
 eigenfunction agrees (correlation >= EIGENFUNCTION_MATCH after interpolation). Its error estimate is
 |sigma_n - sigma_nc|. Spurious modes and the crowd of nearly real eigenvalues that images the continuous
 spectrum move with the grid and fail the test.
@@ -19,6 +19,8 @@ from .operator import StabilityProblem, V
 
 COARSE_RATIO = 0.75
 EIGENFUNCTION_MATCH = 0.99
+MOTION_FRACTION = 1e-6
+ABS_MATCH = 1e-10
 FIELD_NAMES = ("nu", "u", "v", "w", "T")
 
 
@@ -66,7 +68,14 @@ def _solve_one(problem, method, n, order, z_max, z_h, nev, target, scalar, comm)
     else:
         pairs = solver.slepc_eigenpairs(A, B, 5, nev=nev, target=target, scalar=scalar, comm=comm)
     fields = [_fields(problem, pairs.vectors[:, i], col_scale) for i in range(pairs.values.size)]
-    return disc, pairs, fields
+    moving = [_moving(pairs.vectors[:, i]) for i in range(pairs.values.size)]
+    return disc, pairs, fields, moving
+
+
+def _moving(vector) -> bool:
+    """False for the exactly-zero eigenvalues of density perturbations where there is no mass (no motion)."""
+    y = np.abs(vector.reshape(-1, 5))
+    return bool(y[:, 1:].max() > MOTION_FRACTION * y.max())
 
 
 def _fields(problem, vector, col_scale):
@@ -95,8 +104,8 @@ def compute(problem: StabilityProblem, method: str = "fd", n: int = 400, order: 
     z_max = z_max or default_z_max(flow.h, problem.k)
     z_h = z_h or min(flow.h, z_max / 4)
     n_coarse = int(round(COARSE_RATIO * n))
-    disc, fine, fine_fields = _solve_one(problem, method, n, order, z_max, z_h, nev, target, scalar, comm)
-    disc_c, coarse, coarse_fields = _solve_one(problem, method, n_coarse, order, z_max, z_h, nev, target,
+    disc, fine, fine_fields, moving = _solve_one(problem, method, n, order, z_max, z_h, nev, target, scalar, comm)
+    disc_c, coarse, coarse_fields, _ = _solve_one(problem, method, n_coarse, order, z_max, z_h, nev, target,
                                                scalar, comm)
     modes = []
     for i, sigma in enumerate(fine.values):
@@ -104,7 +113,7 @@ def compute(problem: StabilityProblem, method: str = "fd", n: int = 400, order: 
         if coarse.values.size:
             j = int(np.argmin(np.abs(coarse.values - sigma)))
             error = float(abs(coarse.values[j] - sigma))
-            if error <= match_tol * (1 + abs(sigma)):
+            if moving[i] and error <= match_tol * abs(sigma) + ABS_MATCH:
                 physical = bool(_correlation(disc.z, fine_fields[i], disc_c.z, coarse_fields[j]) >= EIGENFUNCTION_MATCH)
         modes.append(Mode(complex(sigma), error, float(fine.residuals[i]), physical, fine_fields[i]))
     modes.sort(key=lambda m: (-m.physical, -m.sigma.real, -m.sigma.imag))

@@ -1,0 +1,21 @@
+"""Run under `mpirun -n 2`: the distributed SLEPc solve gives the serial result (COMM_SELF) on every rank."""
+import numpy as np
+import pytest
+
+from conftest import POINT_B, flow
+from granslepc import spectrum
+from granslepc.operator import StabilityProblem
+
+
+@pytest.mark.mpi
+def test_two_ranks_equal_serial(petsc, is_real):
+    world = petsc.COMM_WORLD
+    if world.getSize() < 2:
+        pytest.skip("needs mpirun -n 2 (run/tests does it)")
+    problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
+    par = spectrum.compute(problem, n=200, comm=world)
+    ser = spectrum.compute(problem, n=200, comm=petsc.COMM_SELF)
+    assert par.info["ranks"] == world.getSize() and ser.info["ranks"] == 1
+    lead_par, lead_ser = par.physical[0], ser.physical[0]
+    assert lead_par.sigma == pytest.approx(lead_ser.sigma, abs=1e-10)
+    assert np.allclose(np.abs(lead_par.fields), np.abs(lead_ser.fields), atol=1e-7)

@@ -1,0 +1,78 @@
+"""Eigenvalues against physics: two discretizations, convergence, domain insensitivity, the paper's cases."""
+import numpy as np
+import pytest
+
+from conftest import POINT_B, PROPAGATING, STATIONARY, flow
+from granslepc import spectrum
+from granslepc.operator import StabilityProblem
+
+
+def lead(b, k, real, **kw):
+    s = spectrum.compute(StabilityProblem(b, k, real=real, farfield=kw.pop("farfield", "exact")), **kw)
+    return s, (s.physical[0] if s.physical else None)
+
+
+def test_point_B_unstable_propagating_and_converged(is_real):
+    b = flow(*POINT_B)
+    s, m = lead(b, 0.2, is_real, n=400)
+    assert m is not None and m.sigma.real > 0.05 and abs(m.sigma.imag) > 0.05
+    assert m.error < 1e-8
+    _, fine = lead(b, 0.2, is_real, n=800)
+    assert abs(fine.sigma - m.sigma) < 1e-8
+
+
+@pytest.mark.parametrize("k", [0.1, 0.3])
+def test_point_B_unstable_band(is_real, k):
+    _, m = lead(flow(*POINT_B), k, is_real, n=300)
+    assert m is not None and m.sigma.real > 0 and abs(m.sigma.imag) > 1e-3
+
+
+def test_fd_converges_at_design_order(is_real):
+    b = flow(*POINT_B)
+    ref = lead(b, 0.2, is_real, n=800, order=8, z_max=75)[1].sigma
+    for order in (4, 6):
+        errs = [abs(lead(b, 0.2, is_real, n=n, order=order, z_max=75)[1].sigma - ref) for n in (120, 240)]
+        observed = np.log2(errs[0] / errs[1])
+        assert observed > order - 1.2, (order, errs, observed)
+
+
+def test_fd_agrees_with_chebyshev(is_real):
+    b = flow(*POINT_B)
+    fd = lead(b, 0.2, is_real, n=800, z_max=75)[1].sigma
+    cheb = lead(b, 0.2, is_real, method="cheb", n=120, z_max=75)[1]
+    # the dense reference at n = 120 is converged to its own two-resolution estimate; FD must sit inside it
+    assert abs(cheb.sigma - fd) <= max(5 * cheb.error, 1e-7), (cheb.sigma, fd, cheb.error)
+
+
+def test_insensitive_to_z_max_and_z_h(is_real):
+    b = flow(*POINT_B)
+    base = lead(b, 0.2, is_real, n=400, z_max=75)[1].sigma
+    assert abs(lead(b, 0.2, is_real, n=500, z_max=110)[1].sigma - base) < 1e-7
+    assert abs(lead(b, 0.2, is_real, n=400, z_max=75, z_h=8.0)[1].sigma - base) < 1e-7
+
+
+def test_exact_far_field_converges_faster_in_z_max(is_real):
+    b = flow(*POINT_B)
+    ref = lead(b, 0.2, is_real, n=500, z_max=120)[1].sigma
+    err = {ff: abs(lead(b, 0.2, is_real, n=300, z_max=40, farfield=ff)[1].sigma - ref) for ff in ("exact", "paper")}
+    assert err["exact"] < err["paper"], err
+
+
+def test_crowd_of_near_real_eigenvalues_is_rejected(is_real):
+    s = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2, real=is_real), method="cheb", n=100, z_max=75)
+    near_real = [m for m in s.modes if abs(m.sigma.imag) < 1e-8 and -1.0 < m.sigma.real <= 1e-12]
+    assert len(near_real) > 20
+    assert not any(m.physical for m in near_real if abs(m.sigma.real) < 1e-6)
+    assert s.physical[0].sigma.real > 0.05
+
+
+def test_large_k_is_stable(is_real):
+    s = spectrum.compute(StabilityProblem(flow(*POINT_B), 3.0, real=is_real), method="cheb", n=100)
+    assert s.physical and max(m.sigma.real for m in s.physical) < 0
+
+
+def test_propagating_case_is_only_marginally_unstable(is_real):
+    """Paper's figure 9 case (h 10, nubar 0.13, k 0.2): with the corrected equations Re sigma ~ 1e-4."""
+    _, m = lead(flow(*PROPAGATING), 0.2, is_real, n=400)
+    assert m is not None and 0 < m.sigma.real < 1e-3 and abs(m.sigma.imag) > 0.05
+    assert m.error < 1e-7
