@@ -8,8 +8,8 @@
 #   --build-arg BASE_IMAGE=granslepc-base:bookworm         (containers/check does all of this)
 #
 # Run (the entrypoint is the granslepc CLI; /work is the working directory, bind-mount it for output):
-#   podman run --rm -v "$PWD:/work" granslepc:latest spectrum --e 0.6 --phi 0.05 --theta 20.5 \
-#       --nu-wall 0.3 --k 0.4 --n 80 -o /work/spec.h5
+#   podman run --rm -v "$PWD:/work" granslepc:latest spectrum --e 0.6 --phi 0.05 --theta 21.27094 \
+#       --nu-wall 0.06148 --k 0.2 --n 200 -o /work/spec.h5
 #   podman run --rm -v "$PWD:/work" granslepc:latest demo -o /work/demo
 # MPI inside one container (OpenMPI's mpirun as the entrypoint):
 #   podman run --rm -v "$PWD:/work" --entrypoint mpirun granslepc:latest -n 2 granslepc spectrum ...

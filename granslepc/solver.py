@@ -11,6 +11,7 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sps
+import scipy.sparse.linalg as spla
 
 from . import petsc_env
 
@@ -28,17 +29,31 @@ class Eigenpairs:
     info: dict
 
 
-def dense_eigenpairs(A, B, max_abs: float = 1e6) -> Eigenpairs:
-    """All finite eigenpairs by the QZ algorithm (infinite eigenvalues of the singular B removed)."""
+def dense_eigenpairs(A, B, max_abs: float = 1e6, near: complex | None = None, nev: int = 6) -> Eigenpairs:
+    """All finite eigenpairs by the QZ algorithm (infinite eigenvalues of the singular B removed), or, with
+    `near`, the `nev` eigenpairs nearest that point by shift-and-invert Arnoldi on the dense LU of A - near B
+    (the infinite eigenvalues of B map to 0 there and never come first)."""
     A = A.toarray() if sps.issparse(A) else np.asarray(A)
     B = B.toarray() if sps.issparse(B) else np.asarray(B)
-    w, V = scipy.linalg.eig(A, B)
+    if near is None:
+        w, V = scipy.linalg.eig(A, B)
+        solver = "scipy.linalg.eig"
+    else:
+        lu = scipy.linalg.lu_factor(A.astype(complex) - near * B)
+        op = spla.LinearOperator(A.shape, matvec=lambda x: scipy.linalg.lu_solve(lu, B @ x), dtype=complex)
+        try:
+            mu, V = spla.eigs(op, k=nev, which="LM", tol=1e-14)
+        except spla.ArpackNoConvergence as exc:  # the converged ones are kept, the count is reported
+            mu, V = exc.eigenvalues, exc.eigenvectors
+        w = near + 1.0 / mu
+        solver = f"ARPACK shift-and-invert near {near:.6g}"
     keep = np.isfinite(w) & (np.abs(w) < max_abs)
     w, V = w[keep], V[:, keep]
     res = np.linalg.norm(A @ V - (B @ V) * w, axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
     res /= max(np.linalg.norm(A, 1), 1.0)
-    return Eigenpairs(w, V, res, {"solver": "scipy.linalg.eig", "converged": int(w.size),
-                                  "requested": int(w.size), "all_converged": True})
+    requested = w.size if near is None else nev
+    return Eigenpairs(w, V, res, {"solver": solver, "converged": int(w.size), "requested": int(requested),
+                                  "all_converged": bool(w.size >= requested)})
 
 
 def node_partition(n_nodes: int, n_fields: int, size: int, rank: int) -> tuple[int, int]:

@@ -9,6 +9,7 @@ spectrum move with the grid and fail the test.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -58,13 +59,13 @@ def check_resolution(method: str, n: int, order: int) -> None:
         raise ValueError(f"n must be an integer >= {minimum} for method {method!r}, got {n!r}")
 
 
-def _solve_one(problem, method, n, order, z_max, z_h, nev, target, scalar, comm):
+def _solve_one(problem, method, n, order, z_max, z_h, nev, target, near, scalar, comm):
     disc = discretization.discretize(method, n, z_max, z_h, order)
     row_scale, col_scale = problem.scaling(disc.z)
     A, B = discretization.assemble(disc, problem.coefficients(disc.z), problem.boundary_rows(), row_scale,
                                    col_scale)
     if method == "cheb":
-        pairs = solver.dense_eigenpairs(A, B)
+        pairs = solver.dense_eigenpairs(A, B, near=near, nev=nev)
     else:
         pairs = solver.slepc_eigenpairs(A, B, 5, nev=nev, target=target, scalar=scalar, comm=comm)
     fields = [_fields(problem, pairs.vectors[:, i], col_scale) for i in range(pairs.values.size)]
@@ -95,18 +96,36 @@ def _correlation(fine_z, fine, coarse_z, coarse):
     return abs(np.vdot(a, b)) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
 
 
+def ordered(modes: list[Mode]) -> list[Mode]:
+    """Physical modes first, then by decreasing Re sigma; the two members of a complex-conjugate pair (equal
+    Re sigma to rounding) adjacent, Im sigma > 0 first, so that the order does not depend on rounding."""
+    modes = sorted(modes, key=lambda m: (-m.physical, -m.sigma.real))
+    for i in range(len(modes) - 1):
+        a, b = modes[i], modes[i + 1]
+        pair = a.physical == b.physical and abs(a.sigma - b.sigma.conjugate()) <= 1e-8 * max(abs(a.sigma), 1.0)
+        if pair and a.sigma.imag < b.sigma.imag:
+            modes[i], modes[i + 1] = b, a
+    return modes
+
+
 def compute(problem: StabilityProblem, method: str = "fd", n: int = 400, order: int = 8,
             z_max: float | None = None, z_h: float | None = None, nev: int = 4, target: float = 0.5,
-            match_tol: float = 1e-4, scalar: str | None = None, comm=None) -> Spectrum:
-    """Eigenvalues, rightmost first, each with its two-resolution error and physical/spurious flag."""
+            match_tol: float = 1e-4, near: complex | None = None, scalar: str | None = None,
+            comm=None) -> Spectrum:
+    """Eigenvalues, rightmost first, each with its two-resolution error and physical/spurious flag.
+
+    fd: the `nev` eigenvalues whose real part is nearest `target` (SLEPc). cheb: all of them (QZ), or with
+    `near` the `nev` nearest that complex point (dense shift-and-invert, for large n).
+    """
     check_resolution(method, n, order)
     flow = problem.baseflow
     z_max = z_max or default_z_max(flow.h, problem.k)
     z_h = z_h or min(flow.h, z_max / 4)
     n_coarse = int(round(COARSE_RATIO * n))
-    disc, fine, fine_fields, moving = _solve_one(problem, method, n, order, z_max, z_h, nev, target, scalar, comm)
-    disc_c, coarse, coarse_fields, _ = _solve_one(problem, method, n_coarse, order, z_max, z_h, nev, target,
-                                               scalar, comm)
+    solve = functools.partial(_solve_one, problem, method, order=order, z_max=z_max, z_h=z_h, nev=nev,
+                              target=target, near=near, scalar=scalar, comm=comm)
+    disc, fine, fine_fields, moving = solve(n)
+    disc_c, coarse, coarse_fields, _ = solve(n_coarse)
     modes = []
     for i, sigma in enumerate(fine.values):
         error, physical = math.inf, False
@@ -116,7 +135,7 @@ def compute(problem: StabilityProblem, method: str = "fd", n: int = 400, order: 
             if moving[i] and error <= match_tol * abs(sigma) + ABS_MATCH:
                 physical = bool(_correlation(disc.z, fine_fields[i], disc_c.z, coarse_fields[j]) >= EIGENFUNCTION_MATCH)
         modes.append(Mode(complex(sigma), error, float(fine.residuals[i]), physical, fine_fields[i]))
-    modes.sort(key=lambda m: (-m.physical, -m.sigma.real, -m.sigma.imag))
+    modes = ordered(modes)
     info = {**fine.info, "n": n, "n_coarse": n_coarse, "method": method, "order": order if method == "fd" else -1,
             "z_max": z_max, "z_h": z_h, "coarse_converged": coarse.info["converged"], "match_tol": match_tol}
     return Spectrum(problem, disc, modes, info)

@@ -7,6 +7,8 @@ import pytest
 
 from conftest import POINT_B
 
+pytestmark = pytest.mark.scalar
+
 GRANSLEPC = [sys.executable, "-m", "granslepc"]
 
 

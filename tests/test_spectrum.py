@@ -17,6 +17,7 @@ def lead(b, k, real, **kw):
     return s, (s.physical[0] if s.physical else None)
 
 
+@pytest.mark.scalar
 def test_point_B_unstable_propagating_and_converged(is_real):
     b = flow(*POINT_B)
     s, m = lead(b, 0.2, is_real, n=400)
@@ -41,12 +42,14 @@ def test_fd_converges_at_design_order(is_real):
         assert observed > order - 1.2, (order, errs, observed)
 
 
+@pytest.mark.scalar
 def test_fd_agrees_with_chebyshev(is_real):
+    """FD order 8 (SLEPc) and the dense Chebyshev collocation (the paper's method) at converged resolutions."""
     b = flow(*POINT_B)
-    fd = lead(b, 0.2, is_real, n=800, z_max=75)[1].sigma
-    cheb, diff = nearest(lead(b, 0.2, is_real, method="cheb", n=120, z_max=75)[0], fd)
-    # the dense reference at n = 120 is converged to its own two-resolution estimate; FD must sit inside it
-    assert diff <= max(5 * cheb.error, 1e-7), (cheb.sigma, fd, cheb.error)
+    fd = lead(b, 0.2, is_real, n=800, z_max=75)[1]
+    cheb = lead(b, 0.2, is_real, method="cheb", n=400, z_max=75, near=fd.sigma, nev=1)[1]
+    assert cheb is not None and cheb.error < 1e-6 and fd.error < 1e-9, (cheb, fd.error)
+    assert abs(cheb.sigma - fd.sigma) < 1e-7, (cheb.sigma, fd.sigma)
 
 
 def test_insensitive_to_z_max_and_z_h(is_real):
@@ -71,12 +74,38 @@ def test_crowd_of_near_real_eigenvalues_is_rejected(is_real):
     assert nearest(s, 0.0589806 + 0.0716661j)[1] < 1e-2  # dense n = 100 is not converged to better
 
 
-@pytest.mark.skip(reason="SLEPc does not converge stable modes next to the crowd at Re ~ 0 yet (issue note)")
+def rightmost_resolved(b, k, is_real, n=120):
+    """Largest Re sigma over the dense Chebyshev eigenvalues that the two resolutions reproduce to 10 %
+    (moving modes and the crowd near 0 alike); spurious eigenvalues move by O(|sigma|) and are left out."""
+    s = spectrum.compute(StabilityProblem(b, k, real=is_real), method="cheb", n=n)
+    resolved = [m.sigma.real for m in s.modes if m.error <= 0.1 * abs(m.sigma) + 1e-10]
+    assert len(resolved) > 10
+    return max(resolved)
+
+
 def test_large_k_is_stable(is_real):
-    s = spectrum.compute(StabilityProblem(flow(*POINT_B), 3.0, real=is_real), n=300)
-    assert s.modes and max(m.sigma.real for m in s.modes if m.residual < 1e-6) < 0
+    """At point B nothing lies right of the accumulation point sigma = 0 for k >= 1 (the continuous spectrum of
+    the dilute far field ends there), while the same criterion sees the unstable mode at k = 0.2."""
+    b = flow(*POINT_B)
+    assert rightmost_resolved(b, 0.2, is_real) > 0.05
+    for k in (1.0, 3.0):
+        assert rightmost_resolved(b, k, is_real) < 1e-8, k
 
 
+@pytest.mark.parametrize("theta, nu_wall", [(20.0, 0.15), (16.0, 0.3)])
+def test_thin_flows_are_stable(is_real, theta, nu_wall):
+    b = flow(theta, nu_wall)
+    assert b.h < 7
+    for k in (0.2, 0.5):
+        assert rightmost_resolved(b, k, is_real) < 1e-8, (b.h, b.nubar, k)
+
+
+def test_conjugate_pairs_in_a_fixed_order():
+    modes = [spectrum.Mode(s, 0.0, 0.0, True, None) for s in (-1 + 0j, 0.1 - 1j, 0.1 + 1j + 1e-15)]
+    assert [m.sigma.imag > 0 for m in spectrum.ordered(modes)] == [True, False, False]
+
+
+@pytest.mark.scalar
 def test_propagating_case_is_only_marginally_unstable(is_real):
     """Paper's figure 9 case (h 10, nubar 0.13, k 0.2): with the corrected equations Re sigma ~ 1e-4."""
     _, m = lead(flow(*PROPAGATING), 0.2, is_real, n=400)
@@ -84,6 +113,7 @@ def test_propagating_case_is_only_marginally_unstable(is_real):
     assert m.error < 1e-7
 
 
+@pytest.mark.scalar
 def test_real_form_equals_complex_form(is_real):
     """Complex build: the v -> i v real formulation (used by the real build) and the complex one agree."""
     if is_real:
