@@ -30,8 +30,18 @@ Z_LIMIT = 5000.0       # a flow not decayed by then is "thickness diverging"
 U_SLIP_RANGE = (1e-4, 1e5)
 
 
+REASONS = ("thick", "thin", "collapse", "escape", "no_decay", "other")
+
+
 class NoSteadyFlow(ValueError):
-    """No steady uniform flow exists for these parameters; the message says why."""
+    """No steady uniform flow exists for these parameters; the message says why and `reason` classifies it:
+    thick (thickness diverges), thin (thinner than a grain), collapse (T0 -> 0 or nu0 -> nu_m for every slip
+    velocity), escape (heat escapes to infinity even at the smallest slip velocity), no_decay (no slip velocity
+    separates the two), other."""
+
+    def __init__(self, message: str, reason: str = "other"):
+        super().__init__(message)
+        self.reason = reason
 
 
 def check_angle(theta_deg: float) -> None:
@@ -73,7 +83,8 @@ class _Shot:
     z_cut: float = math.nan
 
 
-def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dense: bool = False) -> _Shot:
+def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dense: bool = False,
+           rtol: float = RTOL) -> _Shot:
     rhs_fn, wall_fn = _compiled()
     fvals = model.scalar_evaluator(material, _RHS_FUNCTIONS, 1)
     e = material.e
@@ -102,7 +113,7 @@ def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dens
     decayed.direction = collapsed.direction = -1
     packed.direction = 1
     sol = solve_ivp(rhs, (0.0, Z_LIMIT), [nu_wall, u_slip, T_wall, dT_wall, 0.0], method="DOP853",
-                    rtol=RTOL, atol=ATOL, events=(decayed, collapsed, packed), dense_output=dense)
+                    rtol=rtol, atol=ATOL, events=(decayed, collapsed, packed), dense_output=dense)
     if sol.t_events[0].size:
         z_cut, state = sol.t_events[0][0], sol.y_events[0][0]
         kind = "over" if state[3] > 0 else "under"
@@ -140,6 +151,11 @@ class BaseFlow:
         """Density maximum inside the flow rather than at the plane (paper section 3.2)."""
         return self.z_nu_max > 0.0
 
+    @property
+    def dnu_wall(self) -> float:
+        """dnu0/dz at the plane: > 0 for an inverted density profile."""
+        return float(self.profiles(np.zeros(1))["dnu0"][0])
+
     def summary(self) -> dict:
         return {"theta_deg": self.theta_deg, "nu_wall": self.nu_wall, "u_slip": self.u_slip,
                 "T_wall": self.T_wall, "h": self.h, "nubar": self.nubar, "inverted": self.inverted}
@@ -175,52 +191,78 @@ class BaseFlow:
                 "dnu0": rhs["dnu"], "du0": rhs["du"], "d2T0": rhs["d2T"]}
 
 
-def solve(material: Material, theta_deg: float, nu_wall: float) -> BaseFlow:
-    """The steady uniform flow at inclination theta (degrees) and wall density nu0(0) (section 3.1)."""
+def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float | None = None,
+          rtol: float = RTOL) -> BaseFlow:
+    """The steady uniform flow at inclination theta (degrees) and wall density nu0(0) (section 3.1).
+
+    u_guess (a slip velocity, e.g. of a neighbouring flow) starts the bracketing there instead of at the
+    bottom of U_SLIP_RANGE; rtol is the ODE tolerance (the atlas uses a looser one than the default).
+    """
     check_angle(theta_deg)
     check_wall_density(material, nu_wall)
+    if not 1e-14 <= rtol <= 1e-4:
+        raise ValueError(f"rtol must be in [1e-14, 1e-4], got {rtol!r}")
     theta = math.radians(theta_deg)
-    u_root = _shoot_root(material, theta, nu_wall)
-    shot = _shoot(material, theta, nu_wall, u_root, dense=True)
+    shoot = functools.lru_cache(maxsize=None)(functools.partial(_shoot, material, theta, nu_wall, rtol=rtol))
+    u_root = _shoot_root(shoot, f"theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}", u_guess,
+                         u_rtol=max(1e-15, 1e-2 * rtol))
+    shot = shoot(u_root, dense=True)
     if not math.isfinite(shot.z_cut):
         raise NoSteadyFlow(f"no steady flow at theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}: the thickness "
                            f"diverges (nu0 has not decayed by z = {Z_LIMIT:g}); the inclination is above the "
-                           f"steady-flow range")
+                           f"steady-flow range", "thick")
     return _characterise(material, theta_deg, nu_wall, u_root, shot)
 
 
-def _shoot_root(material, theta, nu_wall) -> float:
-    where = f"theta = {math.degrees(theta):.6g} deg, nu_wall = {nu_wall:.6g}"
-    lo = hi = None
-    u = U_SLIP_RANGE[0]
-    kinds = []
-    while u <= U_SLIP_RANGE[1]:
-        shot = _shoot(material, theta, nu_wall, u)
-        kinds.append(shot.kind)
-        if shot.kind in ("under", "dense"):
-            lo = (u, shot)
+def _bracket(shoot, u_guess):
+    """(lo, hi): the last 'under'/'dense' and first 'over' shot of a geometric scan of U_SLIP_RANGE (from its
+    bottom, or outwards from u_guess); None where no shot of that kind was met."""
+    low, high = U_SLIP_RANGE
+    if u_guess is None or not low < u_guess < high:
+        u, step = low, 4.0
+    else:
+        u, step = u_guess, 1.25
+    first = shoot(u)
+    down = first.kind == "over" and u > low
+    lo, hi = (None, (u, first)) if first.kind == "over" else ((u, first), None)
+    while (hi if not down else lo) is None:
+        u = u / step if down else u * step
+        if not low <= u <= high:
+            break
+        shot = shoot(u)
+        if down:
+            if shot.kind == "over":
+                hi = (u, shot)
+            else:
+                lo = (u, shot)
         elif shot.kind == "over":
             hi = (u, shot)
-            break
-        u *= 4.0
+        else:
+            lo = (u, shot)
+        step = min(step * 2.0, 4.0)
+    return lo, hi
+
+
+def _shoot_root(shoot, where, u_guess=None, u_rtol=1e-15) -> float:
+    lo, hi = _bracket(shoot, u_guess)
     if hi is None:
         raise NoSteadyFlow(f"no steady flow at {where}: for every slip velocity in {U_SLIP_RANGE} the "
-                           f"temperature collapses (T0 -> 0) or the density reaches nu_m before the far field")
+                           f"temperature collapses (T0 -> 0) or the density reaches nu_m before the far field", "collapse")
     if lo is None:
-        raise NoSteadyFlow(f"no steady flow at {where}: even the smallest slip velocity sends heat to infinity")
+        raise NoSteadyFlow(f"no steady flow at {where}: even the smallest slip velocity sends heat to infinity",
+                           "escape")
     (a, sa), (b, sb) = lo, hi
     while not math.isfinite(sa.residual):
         mid = math.sqrt(a * b)
         if (b - a) < 1e-14 * b:
             raise NoSteadyFlow(f"no steady flow at {where}: the temperature collapses for every slip velocity "
-                               f"below u_s = {b:.15g}, where heat escapes to infinity (no decaying solution)")
-        sm = _shoot(material, theta, nu_wall, mid)
+                               f"below u_s = {b:.15g}, where heat escapes to infinity (no decaying solution)", "no_decay")
+        sm = shoot(mid)
         if sm.kind == "over":
             b, sb = mid, sm
         else:
             a, sa = mid, sm
-    return brentq(lambda u: _shoot(material, theta, nu_wall, u).residual, a, b, xtol=1e-15, rtol=1e-15,
-                  maxiter=200)
+    return brentq(lambda u: shoot(u).residual, a, b, xtol=1e-15, rtol=u_rtol, maxiter=200)
 
 
 def _characterise(material, theta_deg, nu_wall, u_slip, shot) -> BaseFlow:
@@ -240,11 +282,12 @@ def _characterise(material, theta_deg, nu_wall, u_slip, shot) -> BaseFlow:
     above = np.nonzero(nu_nodes >= level)[0]
     j = above[-1]
     if j + 1 >= len(z_nodes):
-        raise NoSteadyFlow("density never drops to 1% of its maximum")
+        raise NoSteadyFlow("density never drops to 1% of its maximum", "thick")
     h = brentq(lambda z: sol.sol(z)[0] - level, z_nodes[j], z_nodes[j + 1], xtol=1e-13)
     if h < 1.0:
         raise NoSteadyFlow(f"no steady flow at theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}: the flow is "
-                           f"thinner than a grain (h = {h:.3g} < 1); the inclination is below the steady-flow range")
+                           f"thinner than a grain (h = {h:.3g} < 1); the inclination is below the steady-flow range",
+                           "thin")
     nubar = float(sol.sol(h)[4] / h)
     T_wall = float(sol.y[2][0])
     return BaseFlow(material, float(theta_deg), float(nu_wall), float(u_slip), T_wall, float(h), nubar,

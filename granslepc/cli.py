@@ -1,4 +1,4 @@
-"""Command line: granslepc {info, baseflow, spectrum, demo}. Bad input exits with code 2 and writes nothing.
+"""Command line: granslepc {info, baseflow, spectrum, atlas, plot, demo}. Bad input exits with code 2 and writes nothing.
 
 PETSc/SLEPc options (-eps_*, -st_*, -pc_*, -ksp_*, -mat_*, -log_view, ...) anywhere on the line are passed
 to PETSc's options database.
@@ -34,7 +34,7 @@ def _split_petsc(argv):
     return ours, petsc
 
 
-def _material_args(p):
+def _material_only(p):
     g = p.add_argument_group("material (paper section 2)")
     g.add_argument("--e", type=float, default=0.6, help="restitution coefficient, 0 < e <= 1 (default 0.6)")
     g.add_argument("--e-w", type=float, default=None, help="particle-wall restitution (default: e)")
@@ -42,6 +42,11 @@ def _material_args(p):
     g.add_argument("--nu-m", type=float, default=0.6, help="maximum solid fraction (default 0.6)")
     g.add_argument("--g0", default="lun-savage", help="radial distribution: lun-savage | carnahan-starling")
     g.add_argument("--bulk-viscosity", default="table1", help="f0: table1 (paper) | lun (Lun et al. 1984)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+
+
+def _material_args(p):
+    _material_only(p)
     b = p.add_argument_group("base flow: either --theta and --nu-wall, or --h and --nubar")
     b.add_argument("--theta", type=float, help="inclination in degrees, 0 < theta < 90")
     b.add_argument("--nu-wall", type=float, help="density at the plane nu0(0), 0 < nu_wall < nu_m")
@@ -50,7 +55,22 @@ def _material_args(p):
     b.add_argument("--guess", type=float, nargs=2, metavar=("THETA", "NU_WALL"),
                    help="starting point of the (h, nubar) inversion")
     b.add_argument("--tol", type=float, default=1e-8, help="relative tolerance on (h, nubar) (default 1e-8)")
-    p.add_argument("--json", action="store_true", help="print a JSON summary")
+
+
+def _atlas_args(p):
+    _material_only(p)
+    g = p.add_argument_group("grid of (theta, nu0(0)) and root finding")
+    g.add_argument("--theta-range", type=float, nargs=2, default=(10.0, 35.0), metavar=("MIN", "MAX"),
+                   help="angles in degrees (default 10 35)")
+    g.add_argument("--n-theta", type=int, default=26, help="grid angles (default 26)")
+    g.add_argument("--nu-wall-range", type=float, nargs=2, default=(0.003, 0.55), metavar=("MIN", "MAX"),
+                   help="wall densities nu0(0), log-spaced (default 0.003 0.55)")
+    g.add_argument("--n-nu-wall", type=int, default=16, help="grid wall densities (default 16)")
+    g.add_argument("--h-max", type=float, default=30.0,
+                   help="thickest flow counted in the existence range (default 30, the paper's figure 2)")
+    g.add_argument("--profile-theta", type=float, default=20.5, help="angle of the figure-3 profiles (20.5)")
+    g.add_argument("--n-profiles", type=int, default=6, help="profiles drawn at that angle (default 6)")
+    p.add_argument("-o", "--output", help="HDF5 atlas file")
 
 
 def _spectrum_args(p):
@@ -77,6 +97,11 @@ def build_parser():
     sp = sub.add_parser("spectrum", help="rightmost eigenvalues of the transverse modes (section 4)")
     _material_args(sp)
     _spectrum_args(sp)
+    _atlas_args(sub.add_parser("atlas", help="steady-flow atlas over (theta, nu0(0)), existence range, "
+                                             "inverted boundary (section 3.2); MPI splits the rows"))
+    pp = sub.add_parser("plot", help="figures 2 and 3 (PNG and PDF) from an atlas file")
+    pp.add_argument("atlas_file", help="HDF5 file written by granslepc atlas")
+    pp.add_argument("-o", "--output-prefix", help="prefix of the figure files (default: the file name)")
     dp = sub.add_parser("demo", help="the paper's point B (e 0.6, phi 0.05, h 12.8, nubar 0.13, k 0.2)")
     dp.add_argument("-o", "--output-dir", default="demo-output", help="folder for demo.h5 and PNGs")
     dp.add_argument("--n", type=int, default=400)
@@ -137,8 +162,7 @@ def _check_spectrum_args(a):
     check_resolution(a.method, a.n, a.order)
     if a.nev < 1:
         raise ValueError(f"nev must be >= 1, got {a.nev}")
-    if a.output and not os.path.isdir(os.path.dirname(os.path.abspath(a.output))):
-        raise ValueError(f"output folder of {a.output!r} does not exist")
+    _check_output(a.output)
 
 
 def run_spectrum(a, petsc_argv, material=None, flow=None):
@@ -202,7 +226,69 @@ def cmd_demo(a, petsc_argv):
     return 0
 
 
-COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum, "demo": cmd_demo}
+def _check_output(path):
+    if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+        raise ValueError(f"output folder of {path!r} does not exist")
+
+
+def cmd_atlas(a, petsc_argv):
+    import functools
+
+    import numpy as np
+
+    from . import atlas, sweep
+    material = _material(a)
+    grid = atlas.Grid.spaced(tuple(a.theta_range), a.n_theta, tuple(a.nu_wall_range), a.n_nu_wall)
+    if grid.nu_wall[-1] >= material.nu_m:
+        raise ValueError(f"nu-wall-range must lie in (0, nu_m = {material.nu_m}), got {a.nu_wall_range}")
+    if not (isinstance(a.n_profiles, int) and 1 <= a.n_profiles <= 50):
+        raise ValueError(f"n-profiles must be in [1, 50], got {a.n_profiles}")
+    from .baseflow import check_angle
+    check_angle(a.profile_theta)
+    _check_output(a.output)
+    comm = sweep.world()
+    mapper = functools.partial(sweep.run, comm=comm)
+    result = atlas.compute(material, grid, h_max=a.h_max, mapper=lambda f, t, label: mapper(f, t, label=label))
+    row = atlas.row(material, a.profile_theta, grid.nu_wall)
+    exists = np.nonzero((row["status"] == 0) & (row["values"][0] <= a.h_max))[0]
+    picks = exists[np.unique(np.linspace(0, exists.size - 1, min(a.n_profiles, exists.size)).round().astype(int))]
+    top = float(np.nanmax(row["values"][0, picks])) if picks.size else 10.0
+    profiles = atlas.profiles(material, a.profile_theta, [grid.nu_wall[j] for j in picks],
+                              np.linspace(0.0, 1.5 * top, 400))
+    rank = comm.Get_rank() if comm is not None else 0
+    if rank == 0:
+        if a.output:
+            from .results import write_atlas
+            write_atlas(a.output, result, profiles, {"theta_range": list(a.theta_range), "n_theta": a.n_theta,
+                                                     "nu_wall_range": list(a.nu_wall_range),
+                                                     "n_nu_wall": a.n_nu_wall})
+        summary = result.summary()
+        if a.json:
+            print(json.dumps(summary))
+        else:
+            for key, value in summary.items():
+                if key != "inverted_boundary":
+                    print(f"{key:22s} {value}")
+            for b in summary.get("inverted_boundary", []):
+                print(f"inverted boundary: h = {b['h']:.4g}, nubar = {b['nubar']:.4g} (theta = {b['theta_deg']:g})")
+        if a.output:
+            print(f"wrote {a.output}", file=sys.stderr)
+    return 0
+
+
+def cmd_plot(a, petsc_argv):
+    if not os.path.isfile(a.atlas_file):
+        raise ValueError(f"atlas file {a.atlas_file!r} does not exist")
+    from .plot import plot_atlas
+    prefix = a.output_prefix or os.path.splitext(a.atlas_file)[0]
+    _check_output(prefix)
+    for name in plot_atlas(a.atlas_file, prefix):
+        print(f"wrote {name}")
+    return 0
+
+
+COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum, "atlas": cmd_atlas,
+            "plot": cmd_plot, "demo": cmd_demo}
 
 
 def main(argv=None) -> int:

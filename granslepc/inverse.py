@@ -10,12 +10,9 @@ import math
 
 import numpy as np
 
-from . import baseflow
+from . import atlas, baseflow
 from .baseflow import BaseFlow, NoSteadyFlow
 from .model import Material
-
-DEFAULT_GUESS = (20.5, 0.1)
-
 
 def check_target(h: float, nubar: float, material: Material) -> None:
     if not (isinstance(h, (int, float)) and 1.0 <= h < baseflow.Z_LIMIT):
@@ -28,43 +25,39 @@ def _residual(flow: BaseFlow, h: float, nubar: float) -> np.ndarray:
     return np.array([math.log(flow.h / h), flow.nubar - nubar])
 
 
-def _flow(material, x):
+def _flow(material, x, u_guess=None, rtol=baseflow.RTOL):
     theta, log_nu = x
     nu_wall = math.exp(log_nu)
     if not (0.0 < theta < 90.0 and nu_wall < material.nu_m):
         raise NoSteadyFlow("outside the control-parameter range")
-    return baseflow.solve(material, float(theta), nu_wall)
+    return baseflow.solve(material, float(theta), nu_wall, u_guess=u_guess, rtol=rtol)
 
 
-def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=None,
-          max_iter: int = 40) -> BaseFlow:
-    """The steady flow of thickness h and mean density nubar; NoSteadyFlow if Newton cannot reach it."""
-    check_target(h, nubar, material)
-    theta0, nu0 = guess or DEFAULT_GUESS
-    x = np.array([theta0, math.log(nu0)])
-    try:
-        flow = _flow(material, x)
-    except NoSteadyFlow as exc:
-        raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
+# (ODE rtol, tolerance on (h, nubar), finite-difference steps in (theta, log nu0(0))): a cheap approach, then
+# the polish at the base flow's default accuracy
+STAGES = ((1e-7, 1e-5, (1e-3, 1e-3)), (baseflow.RTOL, None, (1e-4, 1e-5)))
+
+
+def _newton(material, h, nubar, x, flow, tol, rtol, steps, max_iter):
+    """Damped Newton from x (whose flow is given); returns (x, flow, converged)."""
     r = _residual(flow, h, nubar)
-    steps = np.array([1e-4, 1e-5])
     for _ in range(max_iter):
         if abs(flow.h - h) <= tol * h and abs(flow.nubar - nubar) <= tol * nubar:
-            return flow
+            return x, flow, True
         J = np.empty((2, 2))
         for j in range(2):
             dx = np.zeros(2)
             dx[j] = steps[j]
             try:
-                J[:, j] = (_residual(_flow(material, x + dx), h, nubar) - r) / steps[j]
+                J[:, j] = (_residual(_flow(material, x + dx, flow.u_slip, rtol), h, nubar) - r) / steps[j]
             except NoSteadyFlow:
-                J[:, j] = (r - _residual(_flow(material, x - dx), h, nubar)) / steps[j]
+                J[:, j] = (r - _residual(_flow(material, x - dx, flow.u_slip, rtol), h, nubar)) / steps[j]
         step = -np.linalg.solve(J, r)
         step *= min(1.0, 2.0 / max(abs(step[0]), 1e-300), 0.5 / max(abs(step[1]), 1e-300))  # trust region
         lam = 1.0
-        while lam > 1e-4:
+        while lam > 1e-3:
             try:
-                trial = _flow(material, x + lam * step)
+                trial = _flow(material, x + lam * step, flow.u_slip, rtol)
                 r_trial = _residual(trial, h, nubar)
                 if np.linalg.norm(r_trial) < np.linalg.norm(r):
                     break
@@ -72,8 +65,33 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
                 pass
             lam /= 2
         else:
-            break
+            return x, flow, False
         x, flow, r = x + lam * step, trial, r_trial
+    return x, flow, False
+
+
+def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=None,
+          max_iter: int = 40) -> BaseFlow:
+    """The steady flow of thickness h and mean density nubar; NoSteadyFlow if Newton cannot reach it.
+    Without a guess, Newton starts from the coarse atlas (atlas.guess)."""
+    check_target(h, nubar, material)
+    if not 1e-12 <= tol <= 1e-2:
+        raise ValueError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
+    theta0, nu0 = guess or atlas.guess(material, h, nubar)
+    x = np.array([theta0, math.log(nu0)])
+    try:
+        flow = _flow(material, x, rtol=STAGES[0][0])
+    except NoSteadyFlow as exc:
+        raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
+    for rtol, stage_tol, steps in STAGES:
+        if flow.h and rtol != STAGES[0][0]:
+            flow = _flow(material, x, flow.u_slip, rtol)
+        x, flow, converged = _newton(material, h, nubar, x, flow, max(tol, stage_tol or tol), rtol, steps,
+                                     max_iter)
+        if not converged:
+            break
+    else:
+        return flow
     raise NoSteadyFlow(f"no steady flow found with h = {h}, nubar = {nubar} (Newton stopped at theta = "
                        f"{x[0]:.6g} deg, nu_wall = {math.exp(x[1]):.6g}: h = {flow.h:.6g}, nubar = {flow.nubar:.6g}); "
                        f"(h, nubar) is probably outside the steady-flow domain for e = {material.e}, "

@@ -33,3 +33,68 @@ def plot_demo(spectrum, path: str) -> str:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def plot_atlas(path: str, prefix: str) -> list[str]:
+    """Figures 2 and 3 of the paper from an atlas file: contours of constant theta in the (h, nubar) plane
+    with the non-inverted zone shaded and the inverted boundary, and the profiles of one row. PNG and PDF."""
+    import h5py
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with h5py.File(path, "r") as fh:
+        theta, h, nubar = fh["theta_deg"][()], fh["h"][()], fh["nubar"][()]
+        ok, inverted = fh["status"][()] == 0, fh["inverted"][()]
+        boundary = fh["inverted_boundary"][()]
+        e, phi, h_max = fh.attrs["e"], fh.attrs["phi"], fh.attrs["h_max"]
+        prof = {k: fh["profiles"][k][()] for k in fh["profiles"]} if "profiles" in fh else None
+        prof_theta = fh["profiles"].attrs["theta_deg"] if prof else None
+    written = []
+    fig, ax = plt.subplots(figsize=(7, 5))
+    plain = ok & ~inverted
+    for i in range(h.shape[0] - 1):  # grid cells with four non-inverted corners, mapped to (h, nubar)
+        for j in range(h.shape[1] - 1):
+            if plain[i:i + 2, j:j + 2].all():
+                corners = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
+                ax.fill([h[c] for c in corners], [nubar[c] for c in corners], color="0.85", lw=0)
+    for i, t in enumerate(theta):
+        if ok[i].sum() >= 2:
+            ax.plot(h[i, ok[i]], nubar[i, ok[i]], lw=0.7, c="k")
+            j = np.nonzero(ok[i])[0][-1]
+            ax.annotate(f"{t:g}", (h[i, j], nubar[i, j]), fontsize=6)
+    if boundary.size:
+        ax.plot(boundary[:, 2], boundary[:, 3], lw=2, c="k", label="inverted / non-inverted boundary")
+        ax.legend(fontsize=8)
+    ax.set_xlim(0, min(h_max, np.nanmax(h[ok])) if ok.any() else h_max)
+    ax.set_ylim(0, 0.45)
+    ax.set_xlabel("h")
+    ax.set_ylabel(r"$\bar\nu$")
+    ax.set_title(f"steady uniform flows, contours of constant theta (deg); grey: non-inverted "
+                 f"(e = {e:g}, phi = {phi:g})", fontsize=8)
+    written += _save(fig, f"{prefix}-fig2")
+    if prof is not None and prof["h"].size:
+        fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharey=True)
+        for m in range(prof["h"].size):
+            label = f"h = {prof['h'][m]:.3g}, nubar = {prof['nubar'][m]:.3g}"
+            for ax, key in zip(axes, ("nu0", "u0", "T0")):
+                ax.plot(prof[key][m], prof["z"], label=label)
+        for ax, key in zip(axes, (r"$\nu_0$", r"$u_0$", r"$T_0$")):
+            ax.set_xlabel(key)
+        axes[0].set_ylabel("z")
+        axes[0].legend(fontsize=7)
+        fig.suptitle(f"profiles at theta = {prof_theta:g} deg (e = {e:g}, phi = {phi:g})")
+        written += _save(fig, f"{prefix}-fig3")
+    return written
+
+
+def _save(fig, stem: str) -> list[str]:
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    out = [f"{stem}.png", f"{stem}.pdf"]
+    for name in out:
+        fig.savefig(name, dpi=120)
+    plt.close(fig)
+    return out

@@ -1,0 +1,280 @@
+"""Atlas of steady uniform flows (paper section 3.2, figures 2 and 3): the map (theta, nu0(0)) -> (h, nubar, ...)
+over a grid, the existence range of theta, and the boundary between inverted and non-inverted profiles.
+
+Each grid row (one theta) is solved by continuation in nu0(0): the slip velocity of the previous flow starts
+the bracketing of the next. A point without a steady flow is recorded with the reason (baseflow.REASONS), a
+point where the solver itself fails as "failed": the atlas never aborts on one point.
+
+Existence range: theta_min and theta_max are the extreme angles of flows with 1 <= h <= h_max (h_max = 30 by
+default: the window of the paper's figure 2; a flow thinner than a grain is no flow, see baseflow). On the grid
+columns that reach the extreme grid row, the end of the range is located by bisection in theta. Inverted
+boundary: along each row, where dnu0/dz at the plane changes sign between two neighbouring flows, Brent's
+method in log nu0(0) locates the flow with dnu0/dz(0) = 0; its (h, nubar) is a point of the boundary.
+
+Independent tasks (rows, bisections, boundary crossings) go through `mapper(func, tasks, label)`, a serial
+map by default; the sweep layer passes an MPI one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import baseflow
+from .baseflow import NoSteadyFlow
+from .model import Material
+
+STATUS = ("flow",) + baseflow.REASONS + ("failed",)
+QUANTITIES = ("h", "nubar", "u_slip", "T_wall", "nu_max", "z_nu_max", "dnu_wall")
+RTOL = 1e-8            # ODE tolerance of the atlas: h, nubar to ~1e-8
+H_MAX = 30.0
+
+
+def serial_map(func, tasks, label=""):
+    return [func(t) for t in tasks]
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    """Angles (degrees, increasing) by wall densities nu0(0) (increasing)."""
+
+    theta_deg: tuple
+    nu_wall: tuple
+
+    def __post_init__(self):
+        t, n = np.asarray(self.theta_deg, float), np.asarray(self.nu_wall, float)
+        if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0) or t[0] <= 0 or t[-1] >= 90:
+            raise ValueError(f"theta grid must hold >= 2 increasing angles in (0, 90) degrees, got {self.theta_deg}")
+        if n.ndim != 1 or n.size < 2 or np.any(np.diff(n) <= 0) or n[0] <= 0:
+            raise ValueError(f"nu_wall grid must hold >= 2 increasing densities > 0, got {self.nu_wall}")
+
+    @classmethod
+    def spaced(cls, theta_range, n_theta: int, nu_range, n_nu: int, log_nu: bool = True) -> "Grid":
+        for name, n in (("n_theta", n_theta), ("n_nu_wall", n_nu)):
+            if not (isinstance(n, int) and 2 <= n <= 10000):
+                raise ValueError(f"{name} must be an integer in [2, 10000], got {n!r}")
+        nu = np.geomspace(*nu_range, n_nu) if log_nu else np.linspace(*nu_range, n_nu)
+        return cls(tuple(np.linspace(*theta_range, n_theta)), tuple(nu))
+
+    @property
+    def shape(self):
+        return len(self.theta_deg), len(self.nu_wall)
+
+
+@dataclasses.dataclass
+class Atlas:
+    material: Material
+    grid: Grid
+    status: np.ndarray                # (n_theta, n_nu) index into STATUS
+    table: dict                       # QUANTITIES -> (n_theta, n_nu) arrays, NaN where no flow
+    failures: list                    # (theta, nu_wall, message) of points where the solver failed
+    existence: dict = None            # theta_min_deg, theta_max_deg, where and whether bracketed
+    boundary: list = None             # inverted/non-inverted boundary flows: (theta, nu_wall, h, nubar)
+    h_max: float = H_MAX
+    rtol: float = RTOL
+
+    @property
+    def inverted(self) -> np.ndarray:
+        return (self.status == 0) & (self.table["z_nu_max"] > 0)
+
+    def summary(self) -> dict:
+        out = {"e": self.material.e, "phi": self.material.phi, "points": int(self.status.size),
+               "flows": int(np.sum(self.status == 0)), "failed": len(self.failures),
+               "inverted_exists": bool(self.inverted.any())}
+        out.update(self.existence or {})
+        if self.boundary is not None:
+            out["inverted_boundary"] = [{"h": b[2], "nubar": b[3], "theta_deg": b[0], "nu_wall": b[1]}
+                                        for b in self.boundary]
+        return out
+
+
+def _solve(material, theta, nu_wall, u_guess, rtol):
+    """(status index, flow or None, failure message or None)."""
+    try:
+        return 0, baseflow.solve(material, float(theta), float(nu_wall), u_guess=u_guess, rtol=rtol), None
+    except NoSteadyFlow as exc:
+        return STATUS.index(exc.reason), None, None
+    except (ArithmeticError, RuntimeError, ValueError) as exc:
+        return STATUS.index("failed"), None, f"{type(exc).__name__}: {exc}"
+
+
+def _values(flow) -> list:
+    return [flow.h, flow.nubar, flow.u_slip, flow.T_wall, flow.nu_max, flow.z_nu_max, flow.dnu_wall]
+
+
+def row(material: Material, theta: float, nu_walls, rtol: float = RTOL) -> dict:
+    """One grid row by continuation in nu0(0): status, QUANTITIES and failures."""
+    status = np.zeros(len(nu_walls), int)
+    values = np.full((len(QUANTITIES), len(nu_walls)), np.nan)
+    failures, guess = [], None
+    for j, nu in enumerate(nu_walls):
+        status[j], flow, failure = _solve(material, theta, nu, guess, rtol)
+        if flow is not None:
+            values[:, j] = _values(flow)
+            guess = flow.u_slip
+        if failure:
+            failures.append((float(theta), float(nu), failure))
+    return {"status": status, "values": values, "failures": failures}
+
+
+def _inside(material, theta, nu_wall, u_guess, rtol, h_max) -> tuple:
+    status, flow, _ = _solve(material, theta, nu_wall, u_guess, rtol)
+    ok = flow is not None and flow.h <= h_max
+    return ok, (flow.u_slip if ok else u_guess)
+
+
+def _range_end(material, task, rtol, h_max, tol):
+    """Bisection in theta between an inside point (theta_in) and an outside one (theta_out) of one column."""
+    theta_in, theta_out, nu_wall, u_guess = task
+    while abs(theta_out - theta_in) > tol:
+        mid = 0.5 * (theta_in + theta_out)
+        ok, u = _inside(material, mid, nu_wall, u_guess, rtol, h_max)
+        if ok:
+            theta_in, u_guess = mid, u
+        else:
+            theta_out = mid
+    return theta_in
+
+
+def existence_range(material, grid, status, table, h_max=H_MAX, rtol=RTOL, tol=0.01, mapper=serial_map) -> dict:
+    """theta_min_deg, theta_max_deg of flows with h <= h_max, located by bisection (module docstring)."""
+    inside = (status == 0) & (table["h"] <= h_max)
+    out = {"h_max": h_max}
+    if not inside.any():
+        return {**out, "theta_min_deg": None, "theta_max_deg": None, "bracketed": False}
+    theta, nu = np.asarray(grid.theta_deg), np.asarray(grid.nu_wall)
+    rows = np.nonzero(inside.any(axis=1))[0]
+    tasks, ends = [], []
+    for end, i, step in (("max", rows[-1], 1), ("min", rows[0], -1)):
+        bracketed = 0 <= i + step < len(theta)
+        out[f"theta_{end}_bracketed"] = bool(bracketed)
+        for j in np.nonzero(inside[i])[0]:
+            if bracketed:
+                tasks.append((theta[i], theta[i + step], nu[j], table["u_slip"][i, j]))
+            else:
+                tasks.append((theta[i], theta[i], nu[j], table["u_slip"][i, j]))
+            ends.append((end, nu[j]))
+    found = mapper(functools.partial(_range_end, material, rtol=rtol, h_max=h_max, tol=tol), tasks,
+                   "existence range")
+    for end, pick in (("max", max), ("min", min)):
+        theta_end, nu_end = pick((t, n) for t, (e, n) in zip(found, ends) if e == end)
+        out[f"theta_{end}_deg"], out[f"theta_{end}_nu_wall"] = float(theta_end), float(nu_end)
+    out["bracketed"] = out["theta_max_bracketed"] and out["theta_min_bracketed"]
+    return out
+
+
+def _crossing(material, task, rtol):
+    """The flow with dnu0/dz(0) = 0 between two neighbours of a row (Brent in log nu0(0))."""
+    theta, nu_a, nu_b, u_guess = task
+
+    def slope(log_nu):
+        status, flow, _ = _solve(material, theta, math.exp(log_nu), u_guess, rtol)
+        if flow is None:
+            raise NoSteadyFlow("no flow inside the bracket", STATUS[status])
+        return flow.dnu_wall
+
+    try:
+        log_nu = brentq(slope, math.log(nu_a), math.log(nu_b), xtol=1e-7)
+    except NoSteadyFlow:
+        return None
+    flow = _solve(material, theta, math.exp(log_nu), u_guess, rtol)[1]
+    return float(theta), float(flow.nu_wall), float(flow.h), float(flow.nubar)
+
+
+def inverted_boundary(material, grid, status, table, rtol=RTOL, mapper=serial_map) -> list:
+    """(theta, nu_wall, h, nubar) of the flows on the inverted/non-inverted boundary, one per sign change."""
+    slope = np.where(status == 0, table["dnu_wall"], np.nan)
+    tasks = []
+    for i, theta in enumerate(grid.theta_deg):
+        for j in range(len(grid.nu_wall) - 1):
+            a, b = slope[i, j], slope[i, j + 1]
+            if np.isfinite(a) and np.isfinite(b) and a * b < 0:
+                tasks.append((theta, grid.nu_wall[j], grid.nu_wall[j + 1], table["u_slip"][i, j]))
+    found = mapper(functools.partial(_crossing, material, rtol=rtol), tasks, "inverted boundary")
+    return sorted(b for b in found if b is not None)
+
+
+def compute(material: Material, grid: Grid, h_max: float = H_MAX, rtol: float = RTOL, roots: bool = True,
+            mapper=serial_map) -> Atlas:
+    """The atlas over `grid`; with roots, also the existence range and the inverted boundary."""
+    if not (isinstance(h_max, (int, float)) and h_max > 1):
+        raise ValueError(f"h_max must be > 1, got {h_max!r}")
+    rows = mapper(functools.partial(row, material, nu_walls=grid.nu_wall, rtol=rtol), list(grid.theta_deg),
+                  "atlas rows")
+    status = np.array([r["status"] for r in rows])
+    values = np.array([r["values"] for r in rows])
+    table = {name: values[:, q] for q, name in enumerate(QUANTITIES)}
+    atlas = Atlas(material, grid, status, table, [f for r in rows for f in r["failures"]], h_max=h_max, rtol=rtol)
+    if roots:
+        atlas.existence = existence_range(material, grid, status, table, h_max, rtol, mapper=mapper)
+        atlas.boundary = inverted_boundary(material, grid, status, table, rtol, mapper=mapper)
+    return atlas
+
+
+def profiles(material: Material, theta: float, nu_walls, z, rtol: float = RTOL) -> dict:
+    """nu0, u0, T0 on z for the flows of one row that exist (figure 3), with their nu_wall, h, nubar."""
+    out = {key: [] for key in ("nu_wall", "h", "nubar", "nu0", "u0", "T0")}
+    guess = None
+    for nu in nu_walls:
+        flow = _solve(material, theta, nu, guess, rtol)[1]
+        if flow is None:
+            continue
+        guess = flow.u_slip
+        p = flow.profiles(z)
+        for key, value in (("nu_wall", nu), ("h", flow.h), ("nubar", flow.nubar), ("nu0", p["nu0"]),
+                           ("u0", p["u0"]), ("T0", p["T0"])):
+            out[key].append(value)
+    return {"theta_deg": float(theta), "z": np.asarray(z, float), **{k: np.array(v) for k, v in out.items()}}
+
+
+GUESS_GRID = Grid.spaced((8.0, 40.0), 17, (0.002, 0.58), 10)
+GUESS_REFINE = ((2.0, 2.5), (0.5, 1.3))   # local grids: half-widths in theta (deg) and factors in nu0(0)
+
+
+@functools.lru_cache(maxsize=8)
+def _guess_atlas(material: Material) -> Atlas:
+    return compute(material, GUESS_GRID, h_max=math.inf, rtol=1e-6, roots=False)
+
+
+def guess(material: Material, h: float, nubar: float) -> tuple:
+    """(theta, nu_wall) for the inverse map: located on the coarse atlas GUESS_GRID, then on two local 5 x 5
+    atlases around that point (GUESS_REFINE), each by interpolation over the cell holding the target."""
+    theta, nu = _locate(_guess_atlas(material), h, nubar)
+    for half_width, factor in GUESS_REFINE:
+        grid = Grid.spaced((max(theta - half_width, 0.5), min(theta + half_width, 89.5)), 5,
+                           (nu / factor, min(nu * factor, 0.999 * material.nu_m)), 5)
+        theta, nu = _locate(compute(material, grid, h_max=math.inf, rtol=1e-6, roots=False), h, nubar)
+    return theta, nu
+
+
+def _locate(atlas: Atlas, h: float, nubar: float) -> tuple:
+    """Linear interpolation of (theta, log nu0(0)) over the atlas cell whose image in (log h, nubar) holds the
+    target, else the atlas flow nearest to it."""
+    material = atlas.material
+    ok = atlas.status == 0
+    if not ok.any():
+        raise NoSteadyFlow(f"no steady flow on the atlas grid for e = {material.e}, phi = {material.phi}")
+    X = np.log(atlas.table["h"])
+    Y = atlas.table["nubar"]
+    T, N = np.meshgrid(atlas.grid.theta_deg, np.log(atlas.grid.nu_wall), indexing="ij")
+    target = np.array([math.log(h), nubar])
+    for i in range(ok.shape[0] - 1):
+        for j in range(ok.shape[1] - 1):
+            if not ok[i:i + 2, j:j + 2].all():
+                continue
+            for tri in (((i, j), (i + 1, j), (i, j + 1)), ((i + 1, j + 1), (i, j + 1), (i + 1, j))):
+                P = np.array([[X[p], Y[p]] for p in tri])
+                M = np.column_stack([P[1] - P[0], P[2] - P[0]])
+                if abs(np.linalg.det(M)) < 1e-300:
+                    continue
+                w1, w2 = np.linalg.solve(M, target - P[0])
+                if w1 >= 0 and w2 >= 0 and w1 + w2 <= 1:
+                    w = np.array([1 - w1 - w2, w1, w2])
+                    return float(w @ [T[p] for p in tri]), float(math.exp(w @ [N[p] for p in tri]))
+    scale = np.array([np.nanstd(X[ok]), np.nanstd(Y[ok])])
+    d = np.where(ok, np.hypot((X - target[0]) / scale[0], (Y - target[1]) / scale[1]), np.inf)
+    i, j = np.unravel_index(np.argmin(d), d.shape)
+    return float(T[i, j]), float(math.exp(N[i, j]))
