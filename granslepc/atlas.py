@@ -5,8 +5,10 @@ Each grid row (one theta) is solved by continuation in nu0(0): the slip velocity
 the bracketing of the next. A point without a steady flow is recorded with the reason (baseflow.REASONS), a
 point where the solver itself fails as "failed": the atlas never aborts on one point.
 
-Existence range: theta_min and theta_max are the extreme angles of flows with 1 <= h <= h_max (h_max = 30 by
-default: the window of the paper's figure 2; a flow thinner than a grain is no flow, see baseflow). On the grid
+Existence range: theta_min and theta_max are the extreme angles of flows with 1 <= h <= h_max (a flow thinner
+than a grain is no flow, see baseflow). By default h_max is infinite, the paper's definition ("for angles
+above 23 degrees the thickness diverges"): the top of the range is reached by dilute, very thick flows;
+h_max = 30 gives the range within the window of figure 2 instead. On the grid
 columns that reach the extreme grid row, the end of the range is located by bisection in theta. Inverted
 boundary: along each row, where dnu0/dz at the plane changes sign between two neighbouring flows, Brent's
 method in log nu0(0) locates the flow with dnu0/dz(0) = 0; its (h, nubar) is a point of the boundary.
@@ -30,7 +32,7 @@ from .model import Material
 STATUS = ("flow",) + baseflow.REASONS + ("failed",)
 QUANTITIES = ("h", "nubar", "u_slip", "T_wall", "nu_max", "z_nu_max", "dnu_wall")
 RTOL = 1e-8            # ODE tolerance of the atlas: h, nubar to ~1e-8
-H_MAX = 30.0
+H_MAX = math.inf
 
 
 def serial_map(func, tasks, label=""):
@@ -142,7 +144,7 @@ def _range_end(material, task, rtol, h_max, tol):
 def existence_range(material, grid, status, table, h_max=H_MAX, rtol=RTOL, tol=0.01, mapper=serial_map) -> dict:
     """theta_min_deg, theta_max_deg of flows with h <= h_max, located by bisection (module docstring)."""
     inside = (status == 0) & (table["h"] <= h_max)
-    out = {"h_max": h_max}
+    out = {"h_max": h_max if math.isfinite(h_max) else None}
     if not inside.any():
         return {**out, "theta_min_deg": None, "theta_max_deg": None, "bracketed": False}
     theta, nu = np.asarray(grid.theta_deg), np.asarray(grid.nu_wall)

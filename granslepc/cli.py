@@ -66,8 +66,9 @@ def _atlas_args(p):
     g.add_argument("--nu-wall-range", type=float, nargs=2, default=(0.003, 0.55), metavar=("MIN", "MAX"),
                    help="wall densities nu0(0), log-spaced (default 0.003 0.55)")
     g.add_argument("--n-nu-wall", type=int, default=16, help="grid wall densities (default 16)")
-    g.add_argument("--h-max", type=float, default=30.0,
-                   help="thickest flow counted in the existence range (default 30, the paper's figure 2)")
+    g.add_argument("--h-max", type=float, default=float("inf"),
+                   help="thickest flow counted in the existence range (default: no limit, the paper's "
+                        "definition; 30 for the window of figure 2)")
     g.add_argument("--profile-theta", type=float, default=20.5, help="angle of the figure-3 profiles (20.5)")
     g.add_argument("--n-profiles", type=int, default=6, help="profiles drawn at that angle (default 6)")
     p.add_argument("-o", "--output", help="HDF5 atlas file")
@@ -232,8 +233,6 @@ def _check_output(path):
 
 
 def cmd_atlas(a, petsc_argv):
-    import functools
-
     import numpy as np
 
     from . import atlas, sweep
@@ -247,10 +246,10 @@ def cmd_atlas(a, petsc_argv):
     check_angle(a.profile_theta)
     _check_output(a.output)
     comm = sweep.world()
-    mapper = functools.partial(sweep.run, comm=comm)
-    result = atlas.compute(material, grid, h_max=a.h_max, mapper=lambda f, t, label: mapper(f, t, label=label))
+    result = atlas.compute(material, grid, h_max=a.h_max, mapper=sweep.mapper(comm))
     row = atlas.row(material, a.profile_theta, grid.nu_wall)
-    exists = np.nonzero((row["status"] == 0) & (row["values"][0] <= a.h_max))[0]
+    from .plot import FIGURE2_H
+    exists = np.nonzero((row["status"] == 0) & (row["values"][0] <= min(a.h_max, FIGURE2_H)))[0]
     picks = exists[np.unique(np.linspace(0, exists.size - 1, min(a.n_profiles, exists.size)).round().astype(int))]
     top = float(np.nanmax(row["values"][0, picks])) if picks.size else 10.0
     profiles = atlas.profiles(material, a.profile_theta, [grid.nu_wall[j] for j in picks],

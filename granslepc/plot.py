@@ -35,6 +35,9 @@ def plot_demo(spectrum, path: str) -> str:
     return path
 
 
+FIGURE2_H = 30.0   # the h window of the paper's figure 2
+
+
 def plot_atlas(path: str, prefix: str) -> list[str]:
     """Figures 2 and 3 of the paper from an atlas file: contours of constant theta in the (h, nubar) plane
     with the non-inverted zone shaded and the inverted boundary, and the profiles of one row. PNG and PDF."""
@@ -49,7 +52,7 @@ def plot_atlas(path: str, prefix: str) -> list[str]:
         theta, h, nubar = fh["theta_deg"][()], fh["h"][()], fh["nubar"][()]
         ok, inverted = fh["status"][()] == 0, fh["inverted"][()]
         boundary = fh["inverted_boundary"][()]
-        e, phi, h_max = fh.attrs["e"], fh.attrs["phi"], fh.attrs["h_max"]
+        e, phi = fh.attrs["e"], fh.attrs["phi"]
         prof = {k: fh["profiles"][k][()] for k in fh["profiles"]} if "profiles" in fh else None
         prof_theta = fh["profiles"].attrs["theta_deg"] if prof else None
     written = []
@@ -68,7 +71,7 @@ def plot_atlas(path: str, prefix: str) -> list[str]:
     if boundary.size:
         ax.plot(boundary[:, 2], boundary[:, 3], lw=2, c="k", label="inverted / non-inverted boundary")
         ax.legend(fontsize=8)
-    ax.set_xlim(0, min(h_max, np.nanmax(h[ok])) if ok.any() else h_max)
+    ax.set_xlim(0, FIGURE2_H)
     ax.set_ylim(0, 0.45)
     ax.set_xlabel("h")
     ax.set_ylabel(r"$\bar\nu$")

@@ -77,8 +77,7 @@ def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
     the inverted boundary and the figure-3 profiles; parameters and provenance as attributes."""
     from .atlas import STATUS
     with _atomic(path) as fh:
-        _attrs(fh, provenance({**params, **dataclasses.asdict(atlas.material), "h_max": atlas.h_max,
-                               "rtol": atlas.rtol, "status_codes": list(STATUS),
+        _attrs(fh, provenance({**params, **dataclasses.asdict(atlas.material), "rtol": atlas.rtol, "status_codes": list(STATUS),
                                **{k: v for k, v in atlas.summary().items() if k != "inverted_boundary"}}))
         theta = fh.create_dataset("theta_deg", data=np.asarray(atlas.grid.theta_deg))
         nu = fh.create_dataset("nu_wall", data=np.asarray(atlas.grid.nu_wall))

@@ -38,3 +38,10 @@ def run(func, tasks: list, comm=None, label: str = "sweep", progress: bool = Tru
             merged.update(part)
         done = merged
     return [done[i] for i in range(len(tasks))]
+
+
+def mapper(comm=None, progress: bool = True):
+    """A map(func, tasks, label) over the ranks of `comm`, the form the atlas takes."""
+    def map_tasks(func, tasks, label="sweep"):
+        return run(func, tasks, comm=comm, label=label, progress=progress)
+    return map_tasks

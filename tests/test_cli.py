@@ -7,8 +7,6 @@ import pytest
 
 from conftest import POINT_B
 
-pytestmark = pytest.mark.scalar
-
 GRANSLEPC = [sys.executable, "-m", "granslepc"]
 
 
@@ -16,6 +14,7 @@ def run(args, cwd):
     return subprocess.run(GRANSLEPC + args, cwd=cwd, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.scalar
 def test_version_and_info(tmp_path):
     r = run(["--version"], tmp_path)
     assert r.returncode == 0 and "granslepc" in r.stdout
@@ -34,6 +33,7 @@ def test_baseflow_json(tmp_path):
     assert abs(out["h"] - 12.8) < 1e-6 and abs(out["nubar"] - 0.13) < 1e-7 and out["inverted"]
 
 
+@pytest.mark.scalar
 def test_spectrum_json_and_hdf5(tmp_path):
     import h5py
     out = tmp_path / "s.h5"
@@ -70,3 +70,33 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, change, message):
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert message in r.stderr
     assert not os.listdir(tmp_path)
+
+
+def test_atlas_hdf5_and_figures(tmp_path):
+    import h5py
+    out = tmp_path / "atlas.h5"
+    r = run(["atlas", "--theta-range", "18", "21", "--n-theta", "3", "--nu-wall-range", "0.02", "0.3",
+             "--n-nu-wall", "4", "--n-profiles", "2", "-o", str(out), "--json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert {"theta_min_deg", "theta_max_deg", "inverted_exists", "inverted_boundary"} <= set(summary)
+    assert "atlas rows" in r.stderr  # progress on rank 0
+    with h5py.File(out) as fh:
+        assert fh["h"].shape == (3, 4) and fh["h"].dims[0][0].name == "/theta_deg"
+        assert fh["nubar"].dims[1][0].name == "/nu_wall" and fh["profiles/nu0"].shape[0] >= 1
+        assert fh.attrs["granslepc_version"] and fh.attrs["e"] == 0.6
+    r = run(["plot", str(out), "-o", str(tmp_path / "fig")], tmp_path)
+    assert r.returncode == 0, r.stderr
+    for name in ("fig-fig2.png", "fig-fig2.pdf", "fig-fig3.png", "fig-fig3.pdf"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--n-theta", "1"], "n_theta"),
+    (["--nu-wall-range", "0.1", "0.7"], "nu-wall-range"),
+    (["--theta-range", "30", "20"], "theta grid"),
+    (["--phi", "-1"], "phi")])
+def test_atlas_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
+    out = tmp_path / "atlas.h5"
+    r = run(["atlas", *args, "-o", str(out)], tmp_path)
+    assert r.returncode == 2 and message in r.stderr and not list(tmp_path.iterdir()), r.stderr

@@ -19,3 +19,21 @@ def test_two_ranks_equal_serial(petsc, is_real):
     lead_par, lead_ser = par.physical[0], ser.physical[0]
     assert lead_par.sigma == pytest.approx(lead_ser.sigma, abs=1e-10)
     assert np.allclose(np.abs(lead_par.fields), np.abs(lead_ser.fields), atol=1e-7)
+
+
+@pytest.mark.mpi
+def test_atlas_two_ranks_equal_serial():
+    from mpi4py import MPI
+
+    from granslepc import atlas, sweep
+    from granslepc.model import Material
+    comm = MPI.COMM_WORLD
+    if comm.Get_size() < 2:
+        pytest.skip("needs mpirun -n 2 (run/tests does it)")
+    grid = atlas.Grid.spaced((19.0, 21.0), 3, (0.03, 0.2), 3)
+    par = atlas.compute(Material(), grid, mapper=sweep.mapper(comm, progress=False))
+    ser = atlas.compute(Material(), grid)
+    assert (par.status == ser.status).all() and (ser.status == 0).any()
+    for name in atlas.QUANTITIES:
+        assert np.array_equal(par.table[name], ser.table[name], equal_nan=True), name
+    assert par.existence == ser.existence and par.boundary == ser.boundary

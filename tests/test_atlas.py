@@ -1,0 +1,94 @@
+"""The steady-flow atlas against the paper's section 3.2 statements, with the corrected energy balance."""
+import math
+
+import numpy as np
+import pytest
+
+from granslepc import atlas, inverse
+from granslepc.baseflow import NoSteadyFlow
+from granslepc.model import Material
+
+NU_WALLS = (0.002, 0.55, 9)   # log-spaced wall densities: the top of the range is reached by dilute flows
+DENSE = atlas.Grid(tuple(np.linspace(14.0, 34.0, 11)), tuple(np.linspace(0.2, 0.59, 8)))
+
+
+def existence(theta_range, n_theta, **material):
+    a = atlas.compute(Material(**material), atlas.Grid.spaced(theta_range, n_theta, NU_WALLS[:2], NU_WALLS[2]))
+    return a, a.existence
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """e = 0.6, phi = 0.05, the paper's reference case."""
+    return existence((11.0, 25.0), 8, e=0.6, phi=0.05)
+
+
+def test_existence_range_e06_phi005(reference):
+    """Paper: 14 to 23 degrees (above 23 the thickness diverges). Within figure 2's window (h <= 30) the top
+    is lower (about 22.5 on a fine grid, run/paper/atlas-e0.6-phi0.05; a lower bound on these coarse rows)."""
+    a, ex = reference
+    assert ex["bracketed"]
+    assert abs(ex["theta_min_deg"] - 14.0) <= 1.0 and abs(ex["theta_max_deg"] - 23.0) <= 1.0, ex
+    assert not np.isclose(ex["theta_max_deg"], a.grid.theta_deg).any()  # located between rows
+    window = atlas.existence_range(a.material, a.grid, a.status, a.table, h_max=30.0)
+    assert 21.0 <= window["theta_max_deg"] <= 22.8 and window["theta_max_deg"] < ex["theta_max_deg"], window
+    assert a.inverted.any() and not a.failures
+
+
+def test_existence_range_e08(reference):
+    """Paper: 11 to 18 degrees for e = 0.8: a higher e lowers the angles. The top agrees (within 1.5 degrees,
+    reached at the most dilute wall density of the grid); the bottom, reached by dense flows at nu0(0) = 0.55,
+    lies about 2 degrees below the paper's 11 (docs/paper-typos.md, atlas)."""
+    _, ex = existence((8.0, 21.5), 8, e=0.8, phi=0.05)
+    _, ref = reference
+    assert ex["bracketed"]
+    assert abs(ex["theta_max_deg"] - 18.0) <= 1.5, ex
+    assert ex["theta_min_deg"] < 10.5, ex
+    assert ex["theta_max_deg"] < ref["theta_max_deg"] - 3 and ex["theta_min_deg"] < ref["theta_min_deg"] - 3
+
+
+def test_maximum_angle_phi015():
+    """Paper: the maximum angle rises from about 23 to about 32 degrees when phi goes from 0.05 to 0.15."""
+    _, ex = existence((22.0, 36.0), 8, e=0.6, phi=0.15)
+    assert ex["theta_max_bracketed"]
+    assert abs(ex["theta_max_deg"] - 32.0) <= 1.0, ex
+
+
+@pytest.mark.parametrize("phi, inverted", [(0.35, False), (0.25, True)])
+def test_inverted_profiles_only_below_phi_03(phi, inverted):
+    """Paper: no inverted density profile for phi > 0.3; below, inverted ones exist. At these phi steady
+    flows exist only for dense walls, hence the grid."""
+    a = atlas.compute(Material(e=0.6, phi=phi), DENSE, roots=False)
+    assert (a.status == 0).any()
+    assert a.inverted.any() == inverted
+
+
+def test_bad_points_are_recorded_not_raised():
+    """Rows far above and below the existence range: every point gets a reason, none a number."""
+    a = atlas.compute(Material(), atlas.Grid((5.0, 45.0), (0.01, 0.3)), roots=False)
+    assert (a.status != 0).all() and np.isnan(a.table["h"]).all()
+    assert {atlas.STATUS[s] for s in a.status.ravel()} <= {"thin", "escape", "collapse", "thick", "no_decay"}
+
+
+def test_boundary_flows_have_a_flat_wall_density():
+    a = atlas.compute(Material(), atlas.Grid.spaced((17.0, 20.0), 3, (0.02, 0.5), 8))
+    assert a.boundary, "the rows 17-20 degrees cross the inverted boundary"
+    for theta, nu_wall, h, nubar in a.boundary:
+        flow = atlas._solve(Material(), theta, nu_wall, None, atlas.RTOL)[1]
+        assert abs(flow.dnu_wall) < 1e-5 and flow.h == pytest.approx(h, rel=1e-6)
+
+
+@pytest.mark.parametrize("h, nubar", [(2.0, 0.1), (25.0, 0.05)])
+def test_inverse_map_from_atlas_guess_round_trips(h, nubar):
+    """(h, nubar) -> (theta, nu0(0)) with no user guess, across the paper's rectangle."""
+    flow = inverse.solve(Material(), h, nubar, tol=1e-8)
+    assert flow.h == pytest.approx(h, rel=1e-8) and flow.nubar == pytest.approx(nubar, rel=1e-8)
+
+
+def test_grid_validation():
+    with pytest.raises(ValueError, match="n_theta"):
+        atlas.Grid.spaced((10, 20), 1, (0.01, 0.5), 4)
+    with pytest.raises(ValueError, match="theta grid"):
+        atlas.Grid((30.0, 20.0), (0.1, 0.2))
+    with pytest.raises(ValueError, match="h_max"):
+        atlas.compute(Material(), atlas.Grid((20.0, 21.0), (0.1, 0.2)), h_max=0.5)
