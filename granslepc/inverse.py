@@ -84,7 +84,7 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
     except NoSteadyFlow as exc:
         raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
     for rtol, stage_tol, steps in STAGES:
-        if flow.h and rtol != STAGES[0][0]:
+        if rtol != STAGES[0][0]:
             flow = _flow(material, x, flow.u_slip, rtol)
         x, flow, converged = _newton(material, h, nubar, x, flow, max(tol, stage_tol or tol), rtol, steps,
                                      max_iter)

@@ -58,6 +58,7 @@ def test_bad_controls(theta, nu_wall, name):
         baseflow.solve(Material(), theta, nu_wall)
 
 
-def test_inverse_outside_domain_is_reported():
-    with pytest.raises(baseflow.NoSteadyFlow, match="outside the steady-flow domain|no steady flow"):
-        inverse.solve(Material(), 3.0, 0.02, max_iter=6)
+def test_inverse_from_a_guess_without_flow_is_reported():
+    """(h 3, nubar 0.02) has a steady flow (theta about 18 degrees), but not from a guess above the range."""
+    with pytest.raises(baseflow.NoSteadyFlow, match="initial guess theta = 30"):
+        inverse.solve(Material(), 3.0, 0.02, guess=(30.0, 0.3))
