@@ -22,7 +22,7 @@ def test_two_ranks_equal_serial(petsc, is_real):
 
 
 @pytest.mark.mpi
-def test_atlas_two_ranks_equal_serial():
+def test_atlas_two_ranks_equal_serial(is_real):
     from mpi4py import MPI
 
     from granslepc import atlas, sweep
@@ -30,6 +30,8 @@ def test_atlas_two_ranks_equal_serial():
     comm = MPI.COMM_WORLD
     if comm.Get_size() < 2:
         pytest.skip("needs mpirun -n 2 (run/tests does it)")
+    if not is_real:
+        pytest.skip("the atlas does not use PETSc: the real-build pass checks it")
     grid = atlas.Grid.spaced((19.0, 21.0), 3, (0.03, 0.2), 3)
     par = atlas.compute(Material(), grid, mapper=sweep.mapper(comm, progress=False))
     ser = atlas.compute(Material(), grid)
