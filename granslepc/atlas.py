@@ -153,11 +153,9 @@ def existence_range(material, grid, status, table, h_max=H_MAX, rtol=RTOL, tol=0
     for end, i, step in (("max", rows[-1], 1), ("min", rows[0], -1)):
         bracketed = 0 <= i + step < len(theta)
         out[f"theta_{end}_bracketed"] = bool(bracketed)
+        outside = theta[i + step] if bracketed else theta[i]  # unbracketed: the grid's edge is reported
         for j in np.nonzero(inside[i])[0]:
-            if bracketed:
-                tasks.append((theta[i], theta[i + step], nu[j], table["u_slip"][i, j]))
-            else:
-                tasks.append((theta[i], theta[i], nu[j], table["u_slip"][i, j]))
+            tasks.append((theta[i], outside, nu[j], table["u_slip"][i, j]))
             ends.append((end, nu[j]))
     found = mapper(functools.partial(_range_end, material, rtol=rtol, h_max=h_max, tol=tol), tasks,
                    "existence range")
@@ -216,20 +214,26 @@ def compute(material: Material, grid: Grid, h_max: float = H_MAX, rtol: float = 
     return atlas
 
 
-def profiles(material: Material, theta: float, nu_walls, z, rtol: float = RTOL) -> dict:
-    """nu0, u0, T0 on z for the flows of one row that exist (figure 3), with their nu_wall, h, nubar."""
-    out = {key: [] for key in ("nu_wall", "h", "nubar", "nu0", "u0", "T0")}
-    guess = None
+def profiles(material: Material, theta: float, nu_walls, n_profiles: int, h_window: float = math.inf,
+             rtol: float = RTOL, n_z: int = 400) -> dict:
+    """nu0, u0, T0 of up to n_profiles flows of one row (figure 3), evenly picked among those with
+    h <= h_window, on z in [0, 1.5 max h], with their nu_wall, h, nubar. The row is solved once, by
+    continuation."""
+    flows, guess = [], None
     for nu in nu_walls:
         flow = _solve(material, theta, nu, guess, rtol)[1]
-        if flow is None:
-            continue
-        guess = flow.u_slip
-        p = flow.profiles(z)
-        for key, value in (("nu_wall", nu), ("h", flow.h), ("nubar", flow.nubar), ("nu0", p["nu0"]),
-                           ("u0", p["u0"]), ("T0", p["T0"])):
-            out[key].append(value)
-    return {"theta_deg": float(theta), "z": np.asarray(z, float), **{k: np.array(v) for k, v in out.items()}}
+        if flow is not None:
+            guess = flow.u_slip
+            if flow.h <= h_window:
+                flows.append(flow)
+    if flows:
+        picks = np.unique(np.linspace(0, len(flows) - 1, min(n_profiles, len(flows))).round().astype(int))
+        flows = [flows[i] for i in picks]
+    z = np.linspace(0.0, 1.5 * max((f.h for f in flows), default=10.0), n_z)
+    fields = [f.profiles(z) for f in flows]
+    return {"theta_deg": float(theta), "z": z, "nu_wall": np.array([f.nu_wall for f in flows]),
+            "h": np.array([f.h for f in flows]), "nubar": np.array([f.nubar for f in flows]),
+            **{key: np.array([p[key] for p in fields]).reshape(len(flows), n_z) for key in ("nu0", "u0", "T0")}}
 
 
 GUESS_GRID = Grid.spaced((8.0, 40.0), 17, (0.002, 0.58), 10)

@@ -230,12 +230,7 @@ def _bracket(shoot, u_guess):
         if not low <= u <= high:
             break
         shot = shoot(u)
-        if down:
-            if shot.kind == "over":
-                hi = (u, shot)
-            else:
-                lo = (u, shot)
-        elif shot.kind == "over":
+        if shot.kind == "over":
             hi = (u, shot)
         else:
             lo = (u, shot)

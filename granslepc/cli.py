@@ -233,8 +233,6 @@ def _check_output(path):
 
 
 def cmd_atlas(a, petsc_argv):
-    import numpy as np
-
     from . import atlas, sweep
     material = _material(a)
     grid = atlas.Grid.spaced(tuple(a.theta_range), a.n_theta, tuple(a.nu_wall_range), a.n_nu_wall)
@@ -247,15 +245,10 @@ def cmd_atlas(a, petsc_argv):
     _check_output(a.output)
     comm = sweep.world()
     result = atlas.compute(material, grid, h_max=a.h_max, mapper=sweep.mapper(comm))
-    row = atlas.row(material, a.profile_theta, grid.nu_wall)
-    from .plot import FIGURE2_H
-    exists = np.nonzero((row["status"] == 0) & (row["values"][0] <= min(a.h_max, FIGURE2_H)))[0]
-    picks = exists[np.unique(np.linspace(0, exists.size - 1, min(a.n_profiles, exists.size)).round().astype(int))]
-    top = float(np.nanmax(row["values"][0, picks])) if picks.size else 10.0
-    profiles = atlas.profiles(material, a.profile_theta, [grid.nu_wall[j] for j in picks],
-                              np.linspace(0.0, 1.5 * top, 400))
     rank = comm.Get_rank() if comm is not None else 0
     if rank == 0:
+        from .plot import FIGURE2_H
+        profiles = atlas.profiles(material, a.profile_theta, grid.nu_wall, a.n_profiles, min(a.h_max, FIGURE2_H))
         if a.output:
             from .results import write_atlas
             write_atlas(a.output, result, profiles, {"theta_range": list(a.theta_range), "n_theta": a.n_theta,
