@@ -9,7 +9,10 @@ Existence range: theta_min and theta_max are the extreme angles of flows with 1 
 than a grain is no flow, see baseflow). By default h_max is infinite, the paper's definition ("for angles
 above 23 degrees the thickness diverges"): the top of the range is reached by dilute, very thick flows;
 h_max = 30 gives the range within the window of figure 2 instead. On the grid
-columns that reach the extreme grid row, the end of the range is located by bisection in theta. Inverted
+columns that reach the extreme grid row, the end of the range is located by bisection in theta; where the
+best column lies inside the grid, the end is then maximised (minimised) continuously over nu0(0) between its
+neighbours by bounded Brent, each value again by bisection. Where it lies on the first or last column, the
+extreme may lie beyond the explored nu0(0) and the summary says so (theta_max_at_grid_edge). Inverted
 boundary: along each row, where dnu0/dz at the plane changes sign between two neighbouring flows, Brent's
 method in log nu0(0) locates the flow with dnu0/dz(0) = 0; its (h, nubar) is a point of the boundary.
 
@@ -23,7 +26,7 @@ import functools
 import math
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from . import baseflow
 from .baseflow import NoSteadyFlow
@@ -141,8 +144,25 @@ def _range_end(material, task, rtol, h_max, tol):
     return theta_in
 
 
+def _refined_end(material, task, rtol, h_max, tol):
+    """(theta, nu0(0)) of the range end optimised over log nu0(0) in (nu_lo, nu_hi) by bounded Brent; each
+    value is the bisection of _range_end, or theta_in where theta_in itself has no flow."""
+    end, theta_in, theta_out, nu_lo, nu_hi, u_guess = task
+    sign = -1.0 if end == "max" else 1.0
+
+    def objective(log_nu):
+        ok, u = _inside(material, theta_in, math.exp(log_nu), u_guess, rtol, h_max)
+        return sign * (_range_end(material, (theta_in, theta_out, math.exp(log_nu), u), rtol, h_max, tol)
+                       if ok else theta_in)
+
+    best = minimize_scalar(objective, bounds=(math.log(nu_lo), math.log(nu_hi)), method="bounded",
+                           options={"xatol": 0.02})
+    return sign * float(best.fun), math.exp(best.x)
+
+
 def existence_range(material, grid, status, table, h_max=H_MAX, rtol=RTOL, tol=0.01, mapper=serial_map) -> dict:
-    """theta_min_deg, theta_max_deg of flows with h <= h_max, located by bisection (module docstring)."""
+    """theta_min_deg, theta_max_deg of flows with h <= h_max, located by bisection in theta and optimisation
+    in nu0(0) (module docstring)."""
     inside = (status == 0) & (table["h"] <= h_max)
     out = {"h_max": h_max if math.isfinite(h_max) else None}
     if not inside.any():
@@ -159,9 +179,20 @@ def existence_range(material, grid, status, table, h_max=H_MAX, rtol=RTOL, tol=0
             ends.append((end, nu[j]))
     found = mapper(functools.partial(_range_end, material, rtol=rtol, h_max=h_max, tol=tol), tasks,
                    "existence range")
-    for end, pick in (("max", max), ("min", min)):
-        theta_end, nu_end = pick((t, n) for t, (e, n) in zip(found, ends) if e == end)
+    refine = []
+    for end, pick, i, step in (("max", max, rows[-1], 1), ("min", min, rows[0], -1)):
+        theta_end, nu_end, task = pick((t, n, task) for t, (e, n), task in zip(found, ends, tasks) if e == end)
         out[f"theta_{end}_deg"], out[f"theta_{end}_nu_wall"] = float(theta_end), float(nu_end)
+        j = int(np.searchsorted(nu, nu_end))
+        out[f"theta_{end}_at_grid_edge"] = j in (0, len(nu) - 1)
+        if not out[f"theta_{end}_at_grid_edge"]:
+            refine.append((end, task[0], task[1], nu[j - 1], nu[j + 1], task[3]))
+    refined = mapper(functools.partial(_refined_end, material, rtol=rtol, h_max=h_max, tol=tol), refine,
+                     "existence range in nu_wall")
+    for task, (theta_end, nu_end) in zip(refine, refined):
+        end = task[0]
+        if (theta_end - out[f"theta_{end}_deg"]) * (1 if end == "max" else -1) > 0:
+            out[f"theta_{end}_deg"], out[f"theta_{end}_nu_wall"] = theta_end, nu_end
     out["bracketed"] = out["theta_max_bracketed"] and out["theta_min_bracketed"]
     return out
 
@@ -237,16 +268,28 @@ def profiles(material: Material, theta: float, nu_walls, n_profiles: int, h_wind
 
 
 GUESS_GRID = Grid.spaced((8.0, 40.0), 17, (0.002, 0.58), 10)
+GUESS_FINE = (0.5, 16)      # second guess atlas over the rows holding flows: row spacing (deg), columns
 GUESS_REFINE = ((2.0, 2.5), (0.5, 1.3))   # local grids: half-widths in theta (deg) and factors in nu0(0)
 
 
 @functools.lru_cache(maxsize=8)
 def _guess_atlas(material: Material) -> Atlas:
-    return compute(material, GUESS_GRID, h_max=math.inf, rtol=1e-6, roots=False)
+    """GUESS_GRID, then a finer atlas over its rows that hold flows (one coarse row spacing either side): the
+    steady-flow domain is narrow in theta near its top (thick, dense flows), which coarse rows miss."""
+    coarse = compute(material, GUESS_GRID, h_max=math.inf, rtol=1e-6, roots=False)
+    rows = np.asarray(GUESS_GRID.theta_deg)[(coarse.status == 0).any(axis=1)]
+    if rows.size == 0:
+        return coarse
+    spacing = GUESS_GRID.theta_deg[1] - GUESS_GRID.theta_deg[0]
+    lo, hi = max(rows.min() - spacing, 0.5), min(rows.max() + spacing, 89.5)
+    step, n_nu = GUESS_FINE
+    fine = Grid.spaced((lo, hi), int(round((hi - lo) / step)) + 1, (GUESS_GRID.nu_wall[0], GUESS_GRID.nu_wall[-1]),
+                       n_nu)
+    return compute(material, fine, h_max=math.inf, rtol=1e-6, roots=False)
 
 
 def guess(material: Material, h: float, nubar: float) -> tuple:
-    """(theta, nu_wall) for the inverse map: located on the coarse atlas GUESS_GRID, then on two local 5 x 5
+    """(theta, nu_wall) for the inverse map: located on the guess atlas (_guess_atlas), then on two local 5 x 5
     atlases around that point (GUESS_REFINE), each by interpolation over the cell holding the target."""
     theta, nu = _locate(_guess_atlas(material), h, nubar)
     for half_width, factor in GUESS_REFINE:
@@ -257,8 +300,8 @@ def guess(material: Material, h: float, nubar: float) -> tuple:
 
 
 def _locate(atlas: Atlas, h: float, nubar: float) -> tuple:
-    """Linear interpolation of (theta, log nu0(0)) over the atlas cell whose image in (log h, nubar) holds the
-    target, else the atlas flow nearest to it."""
+    """Linear interpolation of (theta, log nu0(0)) over the atlas triangle (half a grid cell, all three corners
+    flows) whose image in (log h, nubar) holds the target, else the atlas flow nearest to it."""
     material = atlas.material
     ok = atlas.status == 0
     if not ok.any():
@@ -269,9 +312,9 @@ def _locate(atlas: Atlas, h: float, nubar: float) -> tuple:
     target = np.array([math.log(h), nubar])
     for i in range(ok.shape[0] - 1):
         for j in range(ok.shape[1] - 1):
-            if not ok[i:i + 2, j:j + 2].all():
-                continue
             for tri in (((i, j), (i + 1, j), (i, j + 1)), ((i + 1, j + 1), (i, j + 1), (i + 1, j))):
+                if not all(ok[p] for p in tri):
+                    continue
                 P = np.array([[X[p], Y[p]] for p in tri])
                 M = np.column_stack([P[1] - P[0], P[2] - P[0]])
                 if abs(np.linalg.det(M)) < 1e-300:

@@ -63,13 +63,13 @@ def _symbols_for(names, max_order):
 
 
 @functools.lru_cache(maxsize=None)
-def _compiled():
+def _compiled(typos: tuple = ()):
     """Scalar (math-module) right-hand side and wall values in terms of the f_i values."""
-    rhs = lin.base_flow_rhs()
+    rhs = lin.base_flow_rhs(typos)
     args = (lin.NU, lin.T, lin.TP, lin.g.theta, lin.g.e, *_symbols_for(_RHS_FUNCTIONS, 1))
     rhs_fn = sp.lambdify(args, [lin.to_symbols(rhs[key]) for key in ("dnu", "du", "d2T")], modules="math",
                          cse=True)
-    wall = lin.base_flow_wall_values()
+    wall = lin.base_flow_wall_values(typos)
     wall_args = (lin.U_SLIP, lin.g.theta, lin.g.e_w, lin.g.phi, *_symbols_for(_WALL_FUNCTIONS, 0))
     wall_fn = sp.lambdify(wall_args, [lin.to_symbols(wall["T0"]), lin.to_symbols(wall["dT0"])], modules="math")
     return rhs_fn, wall_fn
@@ -85,7 +85,7 @@ class _Shot:
 
 def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dense: bool = False,
            rtol: float = RTOL) -> _Shot:
-    rhs_fn, wall_fn = _compiled()
+    rhs_fn, wall_fn = _compiled(material.paper_typos)
     fvals = model.scalar_evaluator(material, _RHS_FUNCTIONS, 1)
     e = material.e
     T_wall, dT_wall = wall_fn(u_slip, theta, material.e_w, material.phi,
@@ -186,7 +186,8 @@ class BaseFlow:
         nu, u, T, Tp = self.state(z)
         fvals = model.constitutive(self.material, nu)
         rhs = lin.evaluate_base_flow_rhs((nu, u, T, Tp), fvals,
-                                         (self.theta, self.material.e, self.material.e_w, self.material.phi))
+                                         (self.theta, self.material.e, self.material.e_w, self.material.phi),
+                                         self.material.paper_typos)
         return {"z": np.asarray(z, dtype=float), "nu0": nu, "u0": u, "T0": T, "dT0": Tp,
                 "dnu0": rhs["dnu"], "du0": rhs["du"], "d2T0": rhs["d2T"]}
 

@@ -35,6 +35,7 @@ def _split_petsc(argv):
 
 
 def _material_only(p):
+    from .model import PAPER_TYPOS
     g = p.add_argument_group("material (paper section 2)")
     g.add_argument("--e", type=float, default=0.6, help="restitution coefficient, 0 < e <= 1 (default 0.6)")
     g.add_argument("--e-w", type=float, default=None, help="particle-wall restitution (default: e)")
@@ -42,6 +43,9 @@ def _material_only(p):
     g.add_argument("--nu-m", type=float, default=0.6, help="maximum solid fraction (default 0.6)")
     g.add_argument("--g0", default="lun-savage", help="radial distribution: lun-savage | carnahan-starling")
     g.add_argument("--bulk-viscosity", default="table1", help="f0: table1 (paper) | lun (Lun et al. 1984)")
+    g.add_argument("--paper-typo", action="append", default=[], metavar="NAME", dest="paper_typos",
+                   help="use this printed (erroneous) equation of the paper instead of the derived one, to test "
+                        "what the paper's code may have carried (repeatable): " + ", ".join(PAPER_TYPOS))
     p.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
@@ -111,7 +115,8 @@ def build_parser():
 
 def _material(a):
     from .model import Material
-    return Material(e=a.e, phi=a.phi, e_w=a.e_w, nu_m=a.nu_m, g0=a.g0, bulk_viscosity=a.bulk_viscosity)
+    return Material(e=a.e, phi=a.phi, e_w=a.e_w, nu_m=a.nu_m, g0=a.g0, bulk_viscosity=a.bulk_viscosity,
+                    paper_typos=tuple(a.paper_typos))
 
 
 def _baseflow(a, material):

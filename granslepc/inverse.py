@@ -1,8 +1,8 @@
 """Inverse map (h, nubar) -> (theta, nu0(0)) of steady uniform flows (paper section 3.2: the map is univocal).
 
-A damped Newton iteration on r(theta, log nu0(0)) = (log h - log h*, nubar - nubar*), with a
-finite-difference Jacobian and step halving whenever a trial point has no steady flow or does not reduce
-|r|. Converged when |h - h*| <= tol h* and |nubar - nubar*| <= tol nubar*.
+A damped quasi-Newton iteration on r(theta, log nu0(0)) = (log h - log h*, nubar - nubar*): a
+finite-difference Jacobian updated by Broyden's rank-one formula (recomputed when a step fails), and step
+halving whenever a trial point has no steady flow or does not reduce |r|. Converged when |h - h*| <= tol h* and |nubar - nubar*| <= tol nubar*.
 """
 from __future__ import annotations
 
@@ -38,36 +38,58 @@ def _flow(material, x, u_guess=None, rtol=baseflow.RTOL):
 STAGES = ((1e-7, 1e-5, (1e-3, 1e-3)), (baseflow.RTOL, None, (1e-4, 1e-5)))
 
 
-def _newton(material, h, nubar, x, flow, tol, rtol, steps, max_iter):
-    """Damped Newton from x (whose flow is given); returns (x, flow, converged)."""
+def _jacobian(material, h, nubar, x, flow, r, steps, rtol):
+    """Finite-difference Jacobian of the residual at x (one-sided, backwards where forwards has no flow)."""
+    J = np.empty((2, 2))
+    for j in range(2):
+        dx = np.zeros(2)
+        dx[j] = steps[j]
+        try:
+            J[:, j] = (_residual(_flow(material, x + dx, flow.u_slip, rtol), h, nubar) - r) / steps[j]
+        except NoSteadyFlow:
+            J[:, j] = (r - _residual(_flow(material, x - dx, flow.u_slip, rtol), h, nubar)) / steps[j]
+    return J
+
+
+def _line_search(material, h, nubar, x, flow, r, step, rtol, lam_min):
+    """(lam, trial flow, its residual) for the first lam = 1, 1/2, ... >= lam_min that reduces |r|, or None."""
+    lam = 1.0
+    while lam >= lam_min:
+        try:
+            trial = _flow(material, x + lam * step, flow.u_slip, rtol)
+            r_trial = _residual(trial, h, nubar)
+            if np.linalg.norm(r_trial) < np.linalg.norm(r):
+                return lam, trial, r_trial
+        except NoSteadyFlow:
+            pass
+        lam /= 2
+    return None
+
+
+def _newton(material, h, nubar, x, flow, tol, rtol, steps, max_iter, J=None):
+    """Damped quasi-Newton from x (whose flow is given): a finite-difference Jacobian, then Broyden updates,
+    recomputed by differences when a step fails. Returns (x, flow, converged, J)."""
     r = _residual(flow, h, nubar)
+    fresh = J is None
     for _ in range(max_iter):
         if abs(flow.h - h) <= tol * h and abs(flow.nubar - nubar) <= tol * nubar:
-            return x, flow, True
-        J = np.empty((2, 2))
-        for j in range(2):
-            dx = np.zeros(2)
-            dx[j] = steps[j]
-            try:
-                J[:, j] = (_residual(_flow(material, x + dx, flow.u_slip, rtol), h, nubar) - r) / steps[j]
-            except NoSteadyFlow:
-                J[:, j] = (r - _residual(_flow(material, x - dx, flow.u_slip, rtol), h, nubar)) / steps[j]
+            return x, flow, True, J
+        if J is None:
+            J, fresh = _jacobian(material, h, nubar, x, flow, r, steps, rtol), True
         step = -np.linalg.solve(J, r)
         step *= min(1.0, 2.0 / max(abs(step[0]), 1e-300), 0.5 / max(abs(step[1]), 1e-300))  # trust region
-        lam = 1.0
-        while lam > 1e-3:
-            try:
-                trial = _flow(material, x + lam * step, flow.u_slip, rtol)
-                r_trial = _residual(trial, h, nubar)
-                if np.linalg.norm(r_trial) < np.linalg.norm(r):
-                    break
-            except NoSteadyFlow:
-                pass
-            lam /= 2
-        else:
-            return x, flow, False
-        x, flow, r = x + lam * step, trial, r_trial
-    return x, flow, False
+        # a Broyden step that needs more than three halvings is not worth following: difference again
+        found = _line_search(material, h, nubar, x, flow, r, step, rtol, 1e-3 if fresh else 0.125)
+        if found is None:
+            if fresh:
+                return x, flow, False, J
+            J = None
+            continue
+        lam, flow, r_new = found
+        dx = lam * step
+        J = J + np.outer(r_new - r - J @ dx, dx) / (dx @ dx)   # Broyden's update
+        x, r, fresh = x + dx, r_new, False
+    return x, flow, False, J
 
 
 def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=None,
@@ -83,11 +105,12 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
         flow = _flow(material, x, rtol=STAGES[0][0])
     except NoSteadyFlow as exc:
         raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
+    J = None
     for rtol, stage_tol, steps in STAGES:
         if rtol != STAGES[0][0]:
             flow = _flow(material, x, flow.u_slip, rtol)
-        x, flow, converged = _newton(material, h, nubar, x, flow, max(tol, stage_tol or tol), rtol, steps,
-                                     max_iter)
+        x, flow, converged, J = _newton(material, h, nubar, x, flow, max(tol, stage_tol or tol), rtol, steps,
+                                        max_iter, J)
         if not converged:
             break
     else:

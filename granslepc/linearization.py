@@ -13,6 +13,9 @@ coefficients are exact functions of the local state (nu0, u0, T0, T0'), never di
 
 With kx = 0 the problem is real after v^ = i v~ (row y-momentum and the y-slip condition times -i):
 ``real=True`` returns that form.
+
+``typos`` (a sorted tuple of names from model.PAPER_TYPOS) replaces derived terms by the paper's printed ones, to
+test what its code may have carried (docs/paper-typos.md); () is the physics.
 """
 from __future__ import annotations
 
@@ -59,7 +62,7 @@ def base_flow_residuals():
 
 
 @functools.lru_cache(maxsize=None)
-def base_flow_rhs() -> dict:
+def base_flow_rhs(typos: tuple = ()) -> dict:
     """{'dnu': F_nu, 'du': F_u, 'd2T': F_T} as expressions of the state and f_i_k(nu0)."""
     res = base_flow_residuals()
     sigma0, _ = g.stress((_u0, 0, 0), _nu0, _T0)
@@ -67,7 +70,10 @@ def base_flow_rhs() -> dict:
     dnu, du, d2T = sp.symbols("dnu du d2T")
     du_expr = sp.solve(first_integral.xreplace({sp.Derivative(_u0, g.z): du}), du)[0]
     dnu_expr = sp.solve(res[3].xreplace({sp.Derivative(_nu0, g.z): dnu}), dnu)[0]
-    energy = res[4].xreplace({sp.Derivative(_T0, (g.z, 2)): d2T})
+    energy = res[4]
+    if "eq0:T0" in typos:  # the printed production is the true one (Sigma_xz0 u0') divided by tan(theta)
+        energy += sigma0[0, 2] * sp.Derivative(_u0, g.z) * (1 / sp.tan(g.theta) - 1)
+    energy = energy.xreplace({sp.Derivative(_T0, (g.z, 2)): d2T})
     energy = energy.xreplace({sp.Derivative(_u0, g.z): du_expr}).xreplace({sp.Derivative(_nu0, g.z): dnu_expr})
     d2T_expr = sp.solve(energy, d2T)[0]
     return {name: _to_state(expr) for name, expr in (("dnu", dnu_expr), ("du", du_expr), ("d2T", d2T_expr))}
@@ -77,10 +83,10 @@ U_SLIP = sp.Symbol("u_s", positive=True)
 
 
 @functools.lru_cache(maxsize=None)
-def base_flow_wall_values() -> dict:
+def base_flow_wall_values(typos: tuple = ()) -> dict:
     """{'T0': T0(0), 'dT0': T0'(0)} as functions of nu0(0) and the slip velocity u_s (eqs 3.8-3.9): the wall
     conditions of governing.wall_conditions applied to the base flow, with u0' from the first integral."""
-    du = _from_state(base_flow_rhs()["du"])
+    du = _from_state(base_flow_rhs(typos)["du"])
     wall = [_to_state(sp.sympify(expr).xreplace({sp.Derivative(_u0, g.z): du})).xreplace({U: U_SLIP})
             for expr in g.wall_conditions(_nu0, (_u0, 0, 0), _T0)]
     root_T = sp.Symbol("sqrtT", positive=True)
@@ -90,9 +96,9 @@ def base_flow_wall_values() -> dict:
 
 
 @functools.lru_cache(maxsize=None)
-def _derivative_substitutions(max_order: int = 3) -> dict:
+def _derivative_substitutions(typos: tuple, max_order: int = 3) -> dict:
     """Derivative(base field, z, n) -> exact expression in nu0, T0, T0' (as functions of z)."""
-    rhs = {key: _from_state(value) for key, value in base_flow_rhs().items()}
+    rhs = {key: _from_state(value) for key, value in base_flow_rhs(typos).items()}
     first = {sp.Derivative(_nu0, g.z): rhs["dnu"], sp.Derivative(_u0, g.z): rhs["du"],
              sp.Derivative(_T0, (g.z, 2)): rhs["d2T"]}
     subs = dict(first)
@@ -103,8 +109,8 @@ def _derivative_substitutions(max_order: int = 3) -> dict:
     return subs
 
 
-def _eliminate_base_derivatives(expr):
-    subs = _derivative_substitutions()
+def _eliminate_base_derivatives(expr, typos):
+    subs = _derivative_substitutions(typos)
     for key in sorted(subs, key=lambda d: -d.derivative_count):
         expr = expr.xreplace({key: subs[key]})
     return _to_state(expr)
@@ -120,7 +126,26 @@ def _linearise(residuals):
     return [sp.diff(expr, eps).subs(eps, 0).subs(point) for expr in exprs]
 
 
-def _coefficients(exprs, orders):
+_PRINTED_ROWS = {"table2:gamma1": 4, "eq1:nu": 0}  # typos of the linearised equations: the row they change
+
+
+def _printed_minus_derived(name):
+    """Residual term that turns the derived equation of row _PRINTED_ROWS[name] into the printed one."""
+    def term(nu, vel, T):
+        if name == "table2:gamma1":  # the energy row holds -gamma
+            return [g.closure(nu, T)["gamma"] - g.f("f5", nu) * T ** sp.Rational(3, 2)]
+        return [vel[2] * (sp.diff(_u0, g.z) - sp.diff(_nu0, g.z))]  # base fields: only w is perturbed
+    return term
+
+
+def _linearised_equations(typos):
+    rows = _linearise(g.equations)
+    for name in set(typos) & set(_PRINTED_ROWS):
+        rows[_PRINTED_ROWS[name]] += _linearise(_printed_minus_derived(name))[0]
+    return rows
+
+
+def _coefficients(exprs, orders, typos=()):
     """Matrices C_n[i, j] = coefficient of d^n X^_j / dz^n in row i."""
     jets = [[sp.Symbol(f"X{n}_{j}") for j in range(5)] for n in range(3)]
     replace = {}
@@ -129,17 +154,17 @@ def _coefficients(exprs, orders):
         replace[sp.Derivative(hat, g.z)] = jets[1][j]
     mats = []
     rows = [sp.expand(_eliminate_base_derivatives(expr.xreplace(replace).xreplace(
-        {hat: jets[0][j] for j, hat in enumerate(_HATS)}))) for expr in exprs]
+        {hat: jets[0][j] for j, hat in enumerate(_HATS)}), typos)) for expr in exprs]
     for n in orders:
         mats.append(sp.Matrix(len(rows), 5, lambda i, j: rows[i].coeff(jets[n][j])))
     return mats
 
 
 @functools.lru_cache(maxsize=None)
-def operator_matrices(real: bool = True) -> dict:
+def operator_matrices(real: bool = True, typos: tuple = ()) -> dict:
     """Sympy 5x5 L, M, NA, NB (eq 4.3) and 4x5 Q, R (eq 4.4, rows in governing.WALL_CONDITIONS order)."""
-    L, M, N = _coefficients(_linearise(g.equations), (2, 1, 0))
-    Q, R = _coefficients(_linearise(g.wall_conditions), (1, 0))
+    L, M, N = _coefficients(_linearised_equations(typos), (2, 1, 0), typos)
+    Q, R = _coefficients(_linearise(g.wall_conditions), (1, 0), typos)
     if L.has(sigma) or M.has(sigma):
         raise AssertionError("sigma multiplies a z-derivative: the problem is not of the form A x = sigma B x")
     NB = N.diff(sigma)
@@ -166,27 +191,27 @@ def expr_nonzero(expr) -> bool:
 
 
 @functools.lru_cache(maxsize=None)
-def numeric_operator(real: bool = True):
+def numeric_operator(real: bool = True, typos: tuple = ()):
     """Compiled coefficient functions: see :func:`evaluate_operator`."""
-    return _lambdify_entries(operator_matrices(real), STATE + F_SYMBOLS + PARAMETERS)
+    return _lambdify_entries(operator_matrices(real, typos), STATE + F_SYMBOLS + PARAMETERS)
 
 
 @functools.lru_cache(maxsize=None)
-def numeric_base_flow_rhs():
-    rhs = base_flow_rhs()
+def numeric_base_flow_rhs(typos: tuple = ()):
+    rhs = base_flow_rhs(typos)
     names = list(rhs)
     fn = sp.lambdify(STATE + F_SYMBOLS + PARAMETERS[:4], [to_symbols(rhs[n]) for n in names],
                      modules="numpy", cse=True)
     return fn, names
 
 
-def evaluate_operator(state, fvals, params, real: bool = True) -> dict:
+def evaluate_operator(state, fvals, params, real: bool = True, typos: tuple = ()) -> dict:
     """Numeric coefficient arrays: name -> (npts, rows, 5), complex unless `real`.
 
     state: (nu0, u0, T0, dT0) arrays of one shape; fvals: model.constitutive(...) dict at nu0;
     params: (theta, e, e_w, phi, k, kx).
     """
-    fn, keys, shapes = numeric_operator(real)
+    fn, keys, shapes = numeric_operator(real, typos)
     npts = np.shape(state[0])
     values = fn(*state, *_flatten(fvals), *params)
     dtype = float if real else complex
@@ -201,6 +226,6 @@ def _flatten(fvals):
     return [fvals[name][order] for name in FUNCTIONS for order in range(MAX_ORDER + 1)]
 
 
-def evaluate_base_flow_rhs(state, fvals, params) -> dict:
-    fn, names = numeric_base_flow_rhs()
+def evaluate_base_flow_rhs(state, fvals, params, typos: tuple = ()) -> dict:
+    fn, names = numeric_base_flow_rhs(typos)
     return dict(zip(names, (np.broadcast_to(v, np.shape(state[0])) for v in fn(*state, *_flatten(fvals), *params))))

@@ -15,6 +15,11 @@ import sympy as sp
 FUNCTIONS = ("f0", "f1", "f2", "f3", "f5", "f6", "f7")
 RADIAL_DISTRIBUTIONS = ("lun-savage", "carnahan-starling")
 BULK_VISCOSITIES = ("table1", "lun")
+PAPER_TYPOS = {
+    "eq0:T0": "base-flow energy balance (3.5) with the printed tan(theta) for tan^2(theta)",
+    "table2:gamma1": "linearised dissipation gamma_1 (Table 2: l0, m0, N51, N55) without the factor (1-e^2)",
+    "eq1:nu": "linearised mass balance (N14) with the printed du0/dz w1 for dnu0/dz w1",
+}
 MAX_ORDER = 3  # highest nu-derivative of the f_i the base flow and operator need
 
 
@@ -26,7 +31,9 @@ class Material:
     phi: wall momentum-transfer (specularity) parameter > 0; nu_m: maximum solid fraction;
     g0: radial distribution ('lun-savage' eq 2.9, or 'carnahan-starling');
     bulk_viscosity: 'table1' (paper's f0 = 8 sqrt(pi)/3 eta nu^2 g0) or 'lun' (Lun et al. 1984,
-    8/(3 sqrt(pi)) eta nu^2 g0, a factor pi smaller).
+    8/(3 sqrt(pi)) eta nu^2 g0, a factor pi smaller);
+    paper_typos: printed equations of the paper to use in place of the derived ones (names in
+    PAPER_TYPOS), to test what the paper's code may have carried; () is the physics.
     """
 
     e: float = 0.6
@@ -35,10 +42,15 @@ class Material:
     nu_m: float = 0.6
     g0: str = "lun-savage"
     bulk_viscosity: str = "table1"
+    paper_typos: tuple = ()
 
     def __post_init__(self):
         if self.e_w is None:
             object.__setattr__(self, "e_w", self.e)
+        unknown = sorted(set(self.paper_typos) - set(PAPER_TYPOS))
+        if unknown:
+            raise ValueError(f"paper_typos must be among {sorted(PAPER_TYPOS)}, got {unknown}")
+        object.__setattr__(self, "paper_typos", tuple(sorted(set(self.paper_typos))))
         for name in ("e", "e_w"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 < value <= 1.0):

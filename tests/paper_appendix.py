@@ -1,16 +1,18 @@
 """The paper's printed equations, transcribed by hand with the typos corrected (docs/paper-typos.md),
-as an independent reference for the symbolically generated ones. Each correction is marked FIX."""
+as an independent reference for the symbolically generated ones. Each correction is marked FIX; the ones
+named in `printed` (model.PAPER_TYPOS) are left as printed instead."""
 import numpy as np
 
 
-def base_flow_rhs(nu, T, Tp, theta, e, f):
+def base_flow_rhs(nu, T, Tp, theta, e, f, printed=()):
     """Eqs (3.3)-(3.5); f[name] = (f, f', f'', ...) at nu."""
     f1, f1p = f["f1"][0], f["f1"][1]
     f2, f3, f3p, f5 = f["f2"][0], f["f3"][0], f["f3"][1], f["f5"][0]
     c, t = np.cos(theta), np.tan(theta)
     dnu = -(nu * c + f1 * Tp) / (f1p * T)
     du = f1 / f2 * t * np.sqrt(T)
-    d2T = (((1 - e**2) * f5 * f2 - f1**2 * t**2) / (f2 * f3) * T  # FIX: tan^2, printed tan
+    production = t if "eq0:T0" in printed else t**2   # FIX: tan^2, printed tan
+    d2T = (((1 - e**2) * f5 * f2 - f1**2 * production) / (f2 * f3) * T
            + nu * f3p / (f3 * f1p * T) * c * Tp + (f1 * f3p / (f3 * f1p) - 0.5) * Tp**2 / T)
     return dnu, du, d2T
 
@@ -24,11 +26,11 @@ def wall_values(nu, u, theta, e_w, phi, f):
     return T, dT
 
 
-def appendix_matrices(nu, u, T, Tp, theta, e, e_w, phi, k, sigma, f):
+def appendix_matrices(nu, u, T, Tp, theta, e, e_w, phi, k, sigma, f, printed=()):
     """L, M, N (eq 4.3) and Q, R (eq 4.4, rows 1, 2, 3, 5) of appendix A.2, complex form, kx = 0."""
     g = lambda name, o=0: f[name][o]
     s = np.sqrt(T)
-    dnu, du, d2T = base_flow_rhs(nu, T, Tp, theta, e, f)
+    dnu, du, d2T = base_flow_rhs(nu, T, Tp, theta, e, f, printed)
     t = np.tan(theta)
     d2u = t * ((g("f1", 1) / g("f2") - g("f1") * g("f2", 1) / g("f2") ** 2) * dnu * s + g("f1") / g("f2") * Tp / (2 * s))
 
@@ -47,8 +49,9 @@ def appendix_matrices(nu, u, T, Tp, theta, e, e_w, phi, k, sigma, f):
     e0, de0 = g("f3", 1) * s, dz("f3", 0.5)(1)
     h0 = 0.5 * g("f3") / s
     dh0 = 0.5 * (g("f3", 1) * dnu / s - 0.5 * g("f3") * Tp / T**1.5)
-    l0 = (1 - e**2) * g("f5", 1) * T**1.5            # FIX: Table 2 lacks (1 - e^2)
-    m0 = 1.5 * (1 - e**2) * g("f5") * s              # FIX: idem
+    dissipation = 1.0 if "table2:gamma1" in printed else 1 - e**2   # FIX: Table 2 lacks (1 - e^2)
+    l0 = dissipation * g("f5", 1) * T**1.5
+    m0 = 1.5 * dissipation * g("f5") * s
     n0, p0 = phi * g("f6", 1) * s, 0.5 * phi * g("f6") / s
     q0 = (1 - e_w**2) * g("f7", 1) * T**1.5
     r0 = 1.5 * (1 - e_w**2) * g("f7") * s
@@ -77,7 +80,7 @@ def appendix_matrices(nu, u, T, Tp, theta, e, e_w, phi, k, sigma, f):
     M[4, 4] = dK + h0 * Tp
     N[0, 0] = sigma
     N[0, 2] = i * k * nu
-    N[0, 3] = dnu                                    # FIX: printed du0/dz
+    N[0, 3] = du if "eq1:nu" in printed else dnu     # FIX: printed du0/dz
     N[1, 0] = np.sin(theta) + c0 * d2u + dc0 * du
     N[1, 1] = -sigma * nu - k**2 * eta
     N[1, 3] = -nu * du

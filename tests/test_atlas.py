@@ -48,10 +48,35 @@ def test_existence_range_e08(reference):
 
 
 def test_maximum_angle_phi015():
-    """Paper: the maximum angle rises from about 23 to about 32 degrees when phi goes from 0.05 to 0.15."""
-    _, ex = existence((22.0, 36.0), 8, e=0.6, phi=0.15)
-    assert ex["theta_max_bracketed"]
+    """Paper: the maximum angle rises from about 23 to about 32 degrees when phi goes from 0.05 to 0.15.
+    The maximum lies between grid columns, so it is also maximised over nu0(0): no wall density between the
+    neighbouring columns gives a higher end angle (each located by the same bisection)."""
+    a, ex = existence((22.0, 36.0), 8, e=0.6, phi=0.15)
+    assert ex["theta_max_bracketed"] and not ex["theta_max_at_grid_edge"]
     assert abs(ex["theta_max_deg"] - 32.0) <= 1.0, ex
+    nu, theta = np.asarray(a.grid.nu_wall), np.asarray(a.grid.theta_deg)
+    j = int(np.argmin(abs(nu - ex["theta_max_nu_wall"])))
+    i = int(np.nonzero((a.status == 0).any(axis=1))[0][-1])
+    for nu_probe in np.geomspace(nu[max(j - 1, 0)], nu[j + 1], 5)[1:-1]:
+        probe = atlas._range_end(a.material, (theta[i], theta[i + 1], nu_probe, None), atlas.RTOL, math.inf, 0.01)
+        assert probe <= ex["theta_max_deg"] + 0.01, (nu_probe, probe, ex)
+
+
+def test_printed_tan_theta_leaves_no_flow_in_figure_2():
+    """With the printed tan(theta) of eq 3.5 (paper_typos eq0:T0) in place of tan^2(theta), no steady flow of
+    figure 2's window (3 <= h <= 30, nubar >= 0.05) exists at 15-22 degrees, where the corrected equations
+    have them (figure 2 puts theta = 15-22 lines across that window); so the paper's own computation cannot
+    have carried that typo. (Under the typo, flows exist only below 14.5 degrees with dense walls, and as
+    very dilute flows, nubar < 0.015, at 18-20.5 degrees: docs/paper-typos.md.)"""
+    grid = atlas.Grid.spaced((15.0, 22.0), 8, (0.01, 0.4), 6)
+
+    def window(material):
+        a = atlas.compute(material, grid, rtol=1e-6, roots=False)
+        h, nubar = a.table["h"], a.table["nubar"]
+        return np.sum((a.status == 0) & (h >= 3) & (h <= 30) & (nubar >= 0.05))
+
+    assert window(Material()) >= 3
+    assert window(Material(paper_typos=("eq0:T0",))) == 0
 
 
 @pytest.mark.parametrize("phi, inverted", [(0.35, False), (0.25, True)])

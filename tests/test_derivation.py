@@ -12,13 +12,18 @@ STATES = [(rng.uniform(0.02, 0.5), rng.uniform(0.1, 50), rng.uniform(0.1, 20), r
            np.radians(rng.uniform(14, 30)), rng.uniform(0.05, 1.0)) for _ in range(5)]
 
 
+PRINTED = [(), ("eq0:T0",), ("table2:gamma1",), ("eq1:nu",), tuple(model.PAPER_TYPOS)]
+
+
+@pytest.mark.parametrize("printed", [(), ("eq0:T0",)])
 @pytest.mark.parametrize("nu, u, T, Tp, theta, k", STATES)
-def test_base_flow_odes_match_paper(nu, u, T, Tp, theta, k):
+def test_base_flow_odes_match_paper(nu, u, T, Tp, theta, k, printed):
+    """Derived ODEs == the corrected print; with paper_typos, == the print itself."""
     m = Material(e=0.7, phi=0.08, e_w=0.5)
     f = model.constitutive(m, np.array(nu))
-    got = lin.evaluate_base_flow_rhs((nu, u, T, Tp), f, (theta, m.e, m.e_w, m.phi))
+    got = lin.evaluate_base_flow_rhs((nu, u, T, Tp), f, (theta, m.e, m.e_w, m.phi), printed)
     np.testing.assert_allclose([got["dnu"], got["du"], got["d2T"]],
-                               paper_appendix.base_flow_rhs(nu, T, Tp, theta, m.e, f), rtol=1e-12)
+                               paper_appendix.base_flow_rhs(nu, T, Tp, theta, m.e, f, printed), rtol=1e-12)
 
 
 def test_wall_values_match_paper():
@@ -33,15 +38,18 @@ def test_wall_values_match_paper():
     np.testing.assert_allclose(got, paper_appendix.wall_values(nu, u, theta, m.e_w, m.phi, f), rtol=1e-12)
 
 
+@pytest.mark.parametrize("printed", PRINTED)
 @pytest.mark.parametrize("nu, u, T, Tp, theta, k", STATES)
-def test_generated_operator_matches_appendix(nu, u, T, Tp, theta, k):
+def test_generated_operator_matches_appendix(nu, u, T, Tp, theta, k, printed):
+    """Generated operator == the corrected appendix; with paper_typos, == the appendix with those typos."""
     m = Material(e=0.7, phi=0.08, e_w=0.5)
     f = model.constitutive(m, np.array([nu]))
     c = lin.evaluate_operator(tuple(np.array([v]) for v in (nu, u, T, Tp)), f,
-                              (theta, m.e, m.e_w, m.phi, k, 0.0), real=False)
+                              (theta, m.e, m.e_w, m.phi, k, 0.0), real=False, typos=printed)
     sigma = 0.3 - 0.2j
     f0 = {name: v[:, 0] for name, v in f.items()}
-    L, M, N, Q, R = paper_appendix.appendix_matrices(nu, u, T, Tp, theta, m.e, m.e_w, m.phi, k, sigma, f0)
+    L, M, N, Q, R = paper_appendix.appendix_matrices(nu, u, T, Tp, theta, m.e, m.e_w, m.phi, k, sigma, f0,
+                                                     printed)
     N_gen = c["NA"][0] + sigma * c["NB"][0]
     for name, got, want in (("L", c["L"][0], L), ("M", c["M"][0], M), ("N", N_gen, N), ("Q", c["Q"][0], Q),
                             ("R", c["R"][0], R)):

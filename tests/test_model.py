@@ -32,7 +32,8 @@ def test_table1_values_at_a_point():
 
 @pytest.mark.parametrize("kwargs, name", [({"e": 0.0}, "e"), ({"e": 1.2}, "e"), ({"phi": 0.0}, "phi"),
                                           ({"phi": -1.0}, "phi"), ({"e_w": 2.0}, "e_w"), ({"nu_m": 1.5}, "nu_m"),
-                                          ({"g0": "x"}, "g0"), ({"bulk_viscosity": "x"}, "bulk_viscosity")])
+                                          ({"g0": "x"}, "g0"), ({"bulk_viscosity": "x"}, "bulk_viscosity"),
+                                          ({"paper_typos": ("eq0:T0", "x")}, "paper_typos")])
 def test_invalid_material(kwargs, name):
     with pytest.raises(ValueError, match=name):
         Material(**kwargs)

@@ -1,0 +1,100 @@
+"""The paper's eigenfunction cases (section 5.2) under the corrected equations and under each ingredient that
+could move them: Table 1's f0 vs Lun's, the printed typos the paper's code may have carried
+(model.PAPER_TYPOS), z_max and resolution. Each (h, nubar) is inverted with that variant's own base flow.
+
+Stability is decided on the whole dense Chebyshev spectrum (n vs 0.75 n): the largest Re sigma among the
+eigenvalues the two resolutions reproduce to 10 % (as tests/test_spectrum.py does; SLEPc shift-and-invert
+cannot reach the modes of a stable flow, see the README). Where that is > 0, the unstable mode is computed
+accurately by finite differences (order 8, n 400 vs 300, SLEPc, the eigenvalues nearest Re sigma = 0.5),
+which is run at every point too: it finds unstable modes the dense resolution may miss.
+(The eq1:nu typo is not in the list: it gives growth rates of order 1 to 7, far from the paper's.)
+Writes a JSON file and prints a Markdown table. Usage: eigenfunction_cases.py OUT.json [--n N]
+"""
+import argparse
+import dataclasses
+import json
+import sys
+import time
+
+from granslepc import inverse, spectrum
+from granslepc.baseflow import NoSteadyFlow
+from granslepc.model import Material
+from granslepc.operator import StabilityProblem
+
+CASES = {  # name: (h, nubar, wavenumbers); the paper's figures 7-9 and points B, C of figure 5
+    "stationary (fig 7-8)": (8.0, 0.23, (0.2, 0.3, 0.4, 0.5, 0.6)),
+    "propagating (fig 9)": (10.0, 0.13, (0.2,)),
+    "B (fig 5)": (12.8, 0.13, (0.2,)),
+    "C (fig 5, stationary)": (12.8, 0.16, (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)),
+}
+VARIANTS = {  # name: Material keywords
+    "corrected": {},
+    "Lun f0": {"bulk_viscosity": "lun"},
+    "eq0:T0 (tan)": {"paper_typos": ("eq0:T0",)},
+    "table2:gamma1": {"paper_typos": ("table2:gamma1",)},
+    "Lun f0 + table2:gamma1": {"bulk_viscosity": "lun", "paper_typos": ("table2:gamma1",)},
+}
+BASE_FLOW_TYPOS = {"eq0:T0"}  # the only typo that changes the base flow
+
+
+def rightmost(flow, k, n, z_max_factor=1.0):
+    """{'dense': sigma and error of the rightmost resolved dense eigenvalue, 'fd': the leading physical FD
+    mode, or None}."""
+    problem = StabilityProblem(flow, k)
+    z_max = spectrum.default_z_max(flow.h, k) * z_max_factor
+    s = spectrum.compute(problem, method="cheb", n=n, z_max=z_max)
+    m = max((m for m in s.modes if m.error <= 0.1 * abs(m.sigma) + 1e-10), key=lambda m: m.sigma.real)
+    out = {"dense": {"re": m.sigma.real, "im": m.sigma.imag, "error": m.error}, "fd": None}
+    fd = spectrum.compute(problem, method="fd", n=400, z_max=z_max).physical
+    if fd:
+        out["fd"] = {"re": fd[0].sigma.real, "im": fd[0].sigma.imag, "error": fd[0].error}
+    return out
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("output")
+    p.add_argument("--n", type=int, default=240)
+    a = p.parse_args()
+    flows, rows = {}, []
+    for variant, kw in VARIANTS.items():
+        material = Material(**kw)
+        flow_key = tuple(sorted(set(material.paper_typos) & BASE_FLOW_TYPOS))
+        for case, (h, nubar, ks) in CASES.items():
+            t0 = time.time()
+            if (flow_key, case) not in flows:
+                try:
+                    flows[flow_key, case] = inverse.solve(Material(paper_typos=flow_key), h, nubar)
+                except NoSteadyFlow as exc:
+                    flows[flow_key, case] = str(exc)
+            if isinstance(flows[flow_key, case], str):
+                rows.append({"variant": variant, "case": case, "h": h, "nubar": nubar, "k": None,
+                             "no_steady_flow": flows[flow_key, case]})
+                continue
+            flow = dataclasses.replace(flows[flow_key, case], material=material)
+            for k in ks:
+                checks = [("", a.n, 1.0)] + ([("z_max x2", a.n, 2.0), ("n x1.5", int(1.5 * a.n), 1.0)]
+                                             if variant == "corrected" and k == ks[-1] else [])
+                for label, n, zf in checks:
+                    rows.append({"variant": variant + (f", {label}" if label else ""), "case": case, "h": h,
+                                 "nubar": nubar, "k": k, "theta_deg": flow.theta_deg, "nu_wall": flow.nu_wall,
+                                 "n": n, "mode": rightmost(flow, k, n, zf)})
+            print(f"{variant:28s} {case:24s} {time.time() - t0:6.1f} s", file=sys.stderr, flush=True)
+    with open(a.output, "w") as fh:
+        json.dump({"rows": rows, "n": a.n}, fh, indent=1)
+    print("| variant | case | k | theta, nu0(0) | rightmost resolved dense sigma | leading physical FD sigma |\n"
+          "|---|---|---|---|---|---|")
+    for r in rows:
+        if "no_steady_flow" in r:
+            print(f"| {r['variant']} | {r['case']} | - | no steady flow | - | - |")
+            continue
+        dense, fd = (_format(r["mode"][key]) for key in ("dense", "fd"))
+        print(f"| {r['variant']} | {r['case']} | {r['k']} | {r['theta_deg']:.4f}, {r['nu_wall']:.5f} | {dense} | {fd} |")
+
+
+def _format(m):
+    return "-" if m is None else f"{m['re']:+.6f} {m['im']:+.6f}i (err {m['error']:.0e})"
+
+
+if __name__ == "__main__":
+    main()
