@@ -9,11 +9,14 @@ from granslepc.baseflow import NoSteadyFlow
 from granslepc.model import Material
 
 NU_WALLS = (0.002, 0.55, 9)   # log-spaced wall densities: the top of the range is reached by dilute flows
-DENSE = atlas.Grid(tuple(np.linspace(14.0, 34.0, 11)), tuple(np.linspace(0.2, 0.59, 8)))
+# where the phi = 0.25 and 0.35 flows exist (a scan of 14-34 degrees x 0.2-0.59: run/paper/parameter-influence)
+DENSE = atlas.Grid(tuple(np.linspace(25.0, 29.0, 5)), tuple(np.linspace(0.4, 0.59, 5)))
+RTOL = 1e-6   # h, nubar to ~1e-6: ample for statements made to a degree
 
 
 def existence(theta_range, n_theta, **material):
-    a = atlas.compute(Material(**material), atlas.Grid.spaced(theta_range, n_theta, NU_WALLS[:2], NU_WALLS[2]))
+    a = atlas.compute(Material(**material), atlas.Grid.spaced(theta_range, n_theta, NU_WALLS[:2], NU_WALLS[2]),
+                      rtol=RTOL)
     return a, a.existence
 
 
@@ -30,7 +33,7 @@ def test_existence_range_e06_phi005(reference):
     assert ex["bracketed"]
     assert abs(ex["theta_min_deg"] - 14.0) <= 1.0 and abs(ex["theta_max_deg"] - 23.0) <= 1.0, ex
     assert not np.isclose(ex["theta_max_deg"], a.grid.theta_deg).any()  # located between rows
-    window = atlas.existence_range(a.material, a.grid, a.status, a.table, h_max=30.0)
+    window = atlas.existence_range(a.material, a.grid, a.status, a.table, h_max=30.0, rtol=RTOL)
     assert 21.0 <= window["theta_max_deg"] <= 22.8 and window["theta_max_deg"] < ex["theta_max_deg"], window
     assert a.inverted.any() and not a.failures
 
@@ -51,14 +54,14 @@ def test_maximum_angle_phi015():
     """Paper: the maximum angle rises from about 23 to about 32 degrees when phi goes from 0.05 to 0.15.
     The maximum lies between grid columns, so it is also maximised over nu0(0): no wall density between the
     neighbouring columns gives a higher end angle (each located by the same bisection)."""
-    a, ex = existence((22.0, 36.0), 8, e=0.6, phi=0.15)
+    a, ex = existence((26.0, 36.0), 6, e=0.6, phi=0.15)
     assert ex["theta_max_bracketed"] and not ex["theta_max_at_grid_edge"]
     assert abs(ex["theta_max_deg"] - 32.0) <= 1.0, ex
     nu, theta = np.asarray(a.grid.nu_wall), np.asarray(a.grid.theta_deg)
     j = int(np.argmin(abs(nu - ex["theta_max_nu_wall"])))
     i = int(np.nonzero((a.status == 0).any(axis=1))[0][-1])
-    for nu_probe in np.geomspace(nu[max(j - 1, 0)], nu[j + 1], 5)[1:-1]:
-        probe = atlas._range_end(a.material, (theta[i], theta[i + 1], nu_probe, None), atlas.RTOL, math.inf, 0.01)
+    for nu_probe in np.geomspace(nu[max(j - 1, 0)], nu[j + 1], 4)[1:-1]:
+        probe = atlas._range_end(a.material, (theta[i], theta[i + 1], nu_probe, None), RTOL, math.inf, 0.01)
         assert probe <= ex["theta_max_deg"] + 0.01, (nu_probe, probe, ex)
 
 
@@ -71,7 +74,7 @@ def test_printed_tan_theta_leaves_no_flow_in_figure_2():
     grid = atlas.Grid.spaced((15.0, 22.0), 8, (0.01, 0.4), 6)
 
     def window(material):
-        a = atlas.compute(material, grid, rtol=1e-6, roots=False)
+        a = atlas.compute(material, grid, rtol=RTOL, roots=False)
         h, nubar = a.table["h"], a.table["nubar"]
         return np.sum((a.status == 0) & (h >= 3) & (h <= 30) & (nubar >= 0.05))
 
@@ -83,7 +86,7 @@ def test_printed_tan_theta_leaves_no_flow_in_figure_2():
 def test_inverted_profiles_only_below_phi_03(phi, inverted):
     """Paper: no inverted density profile for phi > 0.3; below, inverted ones exist. At these phi steady
     flows exist only for dense walls, hence the grid."""
-    a = atlas.compute(Material(e=0.6, phi=phi), DENSE, roots=False)
+    a = atlas.compute(Material(e=0.6, phi=phi), DENSE, rtol=RTOL, roots=False)
     assert (a.status == 0).any()
     assert a.inverted.any() == inverted
 

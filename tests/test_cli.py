@@ -50,14 +50,15 @@ def test_spectrum_json_and_hdf5(tmp_path):
         assert fh["eigenfunctions/w"].shape == (len(res["eigenvalues"]), 200)
         assert fh["baseflow/nu0"].shape == (200,)
         for key in ("granslepc_version", "petsc_version", "slepc_version", "command_line", "e", "phi", "k", "n",
-                    "method", "theta_deg", "nu_wall"):
+                    "method", "theta_deg", "nu_wall", "paper_typos"):
             assert key in fh.attrs, key
+        assert json.loads(fh.attrs["paper_typos"]) == []
 
 
 BAD = [(["--e", "1.5"], "e must be in"), (["--e", "0"], "e must be in"), (["--phi", "0"], "phi must be"),
        (["--nu-wall", "0.7"], "nu_wall"), (["--nu-wall", "0"], "nu_wall"), (["--theta", "95"], "theta must be"),
        (["--theta", "0"], "theta must be"), (["--k", "-0.1"], "k must be"), (["--n", "10"], "n must be"),
-       (["--method", "spline"], "method must be")]
+       (["--method", "spline"], "method must be"), (["--paper-typo", "eq9"], "paper_typos must be among")]
 
 
 @pytest.mark.parametrize("change, message", BAD)

@@ -8,7 +8,8 @@ cannot reach the modes of a stable flow, see the README). Where that is > 0, the
 accurately by finite differences (order 8, n 400 vs 300, SLEPc, the eigenvalues nearest Re sigma = 0.5),
 which is run at every point too: it finds unstable modes the dense resolution may miss.
 (The eq1:nu typo is not in the list: it gives growth rates of order 1 to 7, far from the paper's.)
-Writes a JSON file and prints a Markdown table. Usage: eigenfunction_cases.py OUT.json [--n N]
+Prints a Markdown table row by row and writes a JSON file.
+Usage: eigenfunction_cases.py OUT.json [--n N] [--variants NAME ...]
 """
 import argparse
 import dataclasses
@@ -22,10 +23,10 @@ from granslepc.model import Material
 from granslepc.operator import StabilityProblem
 
 CASES = {  # name: (h, nubar, wavenumbers); the paper's figures 7-9 and points B, C of figure 5
-    "stationary (fig 7-8)": (8.0, 0.23, (0.2, 0.3, 0.4, 0.5, 0.6)),
+    "stationary (fig 7-8)": (8.0, 0.23, (0.2, 0.4, 0.6)),
     "propagating (fig 9)": (10.0, 0.13, (0.2,)),
     "B (fig 5)": (12.8, 0.13, (0.2,)),
-    "C (fig 5, stationary)": (12.8, 0.16, (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)),
+    "C (fig 5, stationary)": (12.8, 0.16, (0.2, 0.4, 0.6)),
 }
 VARIANTS = {  # name: Material keywords
     "corrected": {},
@@ -54,11 +55,14 @@ def rightmost(flow, k, n, z_max_factor=1.0):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("output")
-    p.add_argument("--n", type=int, default=240)
+    p.add_argument("--n", type=int, default=200)
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS), metavar="NAME")
     a = p.parse_args()
     flows, rows = {}, []
-    for variant, kw in VARIANTS.items():
-        material = Material(**kw)
+    print("| variant | case | k | theta, nu0(0) | rightmost resolved dense sigma | leading physical FD sigma |\n"
+          "|---|---|---|---|---|---|", flush=True)
+    for variant in a.variants:
+        material = Material(**VARIANTS[variant])
         flow_key = tuple(sorted(set(material.paper_typos) & BASE_FLOW_TYPOS))
         for case, (h, nubar, ks) in CASES.items():
             t0 = time.time()
@@ -70,26 +74,29 @@ def main():
             if isinstance(flows[flow_key, case], str):
                 rows.append({"variant": variant, "case": case, "h": h, "nubar": nubar, "k": None,
                              "no_steady_flow": flows[flow_key, case]})
+                _print(rows[-1])
                 continue
             flow = dataclasses.replace(flows[flow_key, case], material=material)
             for k in ks:
                 checks = [("", a.n, 1.0)] + ([("z_max x2", a.n, 2.0), ("n x1.5", int(1.5 * a.n), 1.0)]
-                                             if variant == "corrected" and k == ks[-1] else [])
+                                             if variant == "corrected" and (h, k) == (8.0, 0.4) else [])
                 for label, n, zf in checks:
                     rows.append({"variant": variant + (f", {label}" if label else ""), "case": case, "h": h,
                                  "nubar": nubar, "k": k, "theta_deg": flow.theta_deg, "nu_wall": flow.nu_wall,
                                  "n": n, "mode": rightmost(flow, k, n, zf)})
+                    _print(rows[-1])
             print(f"{variant:28s} {case:24s} {time.time() - t0:6.1f} s", file=sys.stderr, flush=True)
     with open(a.output, "w") as fh:
         json.dump({"rows": rows, "n": a.n}, fh, indent=1)
-    print("| variant | case | k | theta, nu0(0) | rightmost resolved dense sigma | leading physical FD sigma |\n"
-          "|---|---|---|---|---|---|")
-    for r in rows:
-        if "no_steady_flow" in r:
-            print(f"| {r['variant']} | {r['case']} | - | no steady flow | - | - |")
-            continue
-        dense, fd = (_format(r["mode"][key]) for key in ("dense", "fd"))
-        print(f"| {r['variant']} | {r['case']} | {r['k']} | {r['theta_deg']:.4f}, {r['nu_wall']:.5f} | {dense} | {fd} |")
+
+
+def _print(r):
+    if "no_steady_flow" in r:
+        print(f"| {r['variant']} | {r['case']} | - | no steady flow | - | - |", flush=True)
+        return
+    dense, fd = (_format(r["mode"][key]) for key in ("dense", "fd"))
+    print(f"| {r['variant']} | {r['case']} | {r['k']} | {r['theta_deg']:.4f}, {r['nu_wall']:.5f} | {dense} | {fd} |",
+          flush=True)
 
 
 def _format(m):
