@@ -217,11 +217,10 @@ def cmd_spectrum(a, petsc_argv):
 
 def cmd_demo(a, petsc_argv):
     os.makedirs(a.output_dir, exist_ok=True)
-    ns = argparse.Namespace(scalar=a.scalar, e=DEMO["e"], phi=DEMO["phi"], e_w=None, nu_m=0.6, g0="lun-savage",
-                            bulk_viscosity="table1", theta=None, nu_wall=None, h=DEMO["h"], nubar=DEMO["nubar"],
-                            guess=DEMO["guess"], tol=1e-8, k=DEMO["k"], nev=4, target=0.5, n=a.n, method="fd",
-                            order=8, z_max=None, z_h=None, farfield="exact",
-                            output=os.path.join(a.output_dir, "demo.h5"), json=False)
+    args = ["spectrum", "--e", DEMO["e"], "--phi", DEMO["phi"], "--h", DEMO["h"], "--nubar", DEMO["nubar"],
+            "--guess", *DEMO["guess"], "--k", DEMO["k"], "--n", a.n, "-o", os.path.join(a.output_dir, "demo.h5")]
+    ns = build_parser().parse_args([str(v) for v in args])  # the spectrum command's own defaults
+    ns.scalar = a.scalar
     print("granslepc demo: the paper's point B (e = 0.6, phi = 0.05, h = 12.8, nubar = 0.13), k = 0.2", flush=True)
     flow, result, rank = run_spectrum(ns, petsc_argv)
     if rank == 0:

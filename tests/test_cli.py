@@ -101,3 +101,11 @@ def test_atlas_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
     out = tmp_path / "atlas.h5"
     r = run(["atlas", *args, "-o", str(out)], tmp_path)
     assert r.returncode == 2 and message in r.stderr and not list(tmp_path.iterdir()), r.stderr
+
+
+def test_demo_writes_its_files(tmp_path):
+    """The demo builds its run from the spectrum command's own options (point B at a small n)."""
+    r = run(["demo", "-o", str(tmp_path / "demo"), "--n", "200"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(tmp_path / "demo")) == ["demo.h5", "demo.png"]
+    assert "physical" in r.stdout
