@@ -76,10 +76,15 @@ def test_crowd_of_near_real_eigenvalues_is_rejected(is_real):
 
 def rightmost_resolved(b, k, is_real, n=120):
     """Largest Re sigma over the dense Chebyshev eigenvalues that the two resolutions reproduce to 10 %
-    (moving modes and the crowd near 0 alike); spurious eigenvalues move by O(|sigma|) and are left out."""
-    s = spectrum.compute(StabilityProblem(b, k, real=is_real), method="cheb", n=n)
+    (moving modes and the crowd near 0 alike); spurious eigenvalues move by O(|sigma|) and are left out.
+    A coarse dense resolution can miss a mode of a sharp profile (docs/paper-typos.md), so FD + SLEPc near
+    Re sigma = 0.5, where any unstable mode would be nearer than every stable one, must agree."""
+    problem = StabilityProblem(b, k, real=is_real)
+    s = spectrum.compute(problem, method="cheb", n=n)
     resolved = [m.sigma.real for m in s.modes if m.error <= 0.1 * abs(m.sigma) + 1e-10]
     assert len(resolved) > 10
+    fd = [m.sigma.real for m in spectrum.compute(problem, n=200).physical]
+    assert (max(fd, default=-1.0) > 1e-8) == (max(resolved) > 1e-8), (fd, max(resolved))
     return max(resolved)
 
 
