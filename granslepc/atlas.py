@@ -180,7 +180,7 @@ def existence_range(material, grid, status, table, h_max=H_MAX, rtol=RTOL, tol=0
     found = mapper(functools.partial(_range_end, material, rtol=rtol, h_max=h_max, tol=tol), tasks,
                    "existence range")
     refine = []
-    for end, pick, i, step in (("max", max, rows[-1], 1), ("min", min, rows[0], -1)):
+    for end, pick in (("max", max), ("min", min)):
         theta_end, nu_end, task = pick((t, n, task) for t, (e, n), task in zip(found, ends, tasks) if e == end)
         out[f"theta_{end}_deg"], out[f"theta_{end}_nu_wall"] = float(theta_end), float(nu_end)
         j = int(np.searchsorted(nu, nu_end))
@@ -290,7 +290,7 @@ def _guess_atlas(material: Material) -> Atlas:
 
 def guess(material: Material, h: float, nubar: float) -> tuple:
     """(theta, nu_wall) for the inverse map: located on the guess atlas (_guess_atlas), then on two local 5 x 5
-    atlases around that point (GUESS_REFINE), each by interpolation over the cell holding the target."""
+    atlases around that point (GUESS_REFINE), each by interpolation over the triangle holding the target."""
     theta, nu = _locate(_guess_atlas(material), h, nubar)
     for half_width, factor in GUESS_REFINE:
         grid = Grid.spaced((max(theta - half_width, 0.5), min(theta + half_width, 89.5)), 5,

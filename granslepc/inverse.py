@@ -95,7 +95,7 @@ def _newton(material, h, nubar, x, flow, tol, rtol, steps, max_iter, J=None):
 def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=None,
           max_iter: int = 40) -> BaseFlow:
     """The steady flow of thickness h and mean density nubar; NoSteadyFlow if Newton cannot reach it.
-    Without a guess, Newton starts from the coarse atlas (atlas.guess)."""
+    Without a guess, it starts from the guess atlas (atlas.guess)."""
     check_target(h, nubar, material)
     if not 1e-12 <= tol <= 1e-2:
         raise ValueError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
