@@ -110,16 +110,25 @@ def _values(flow) -> list:
     return [flow.h, flow.nubar, flow.u_slip, flow.T_wall, flow.nu_max, flow.z_nu_max, flow.dnu_wall]
 
 
+def _continuation(material, theta, nu_walls, rtol):
+    """[_solve(...) for each nu0(0) of one row], the slip velocity of the last flow starting the next."""
+    out, guess = [], None
+    for nu in nu_walls:
+        out.append(_solve(material, theta, nu, guess, rtol))
+        if out[-1][1] is not None:
+            guess = out[-1][1].u_slip
+    return out
+
+
 def row(material: Material, theta: float, nu_walls, rtol: float = RTOL) -> dict:
     """One grid row by continuation in nu0(0): status, QUANTITIES and failures."""
     status = np.zeros(len(nu_walls), int)
     values = np.full((len(QUANTITIES), len(nu_walls)), np.nan)
-    failures, guess = [], None
-    for j, nu in enumerate(nu_walls):
-        status[j], flow, failure = _solve(material, theta, nu, guess, rtol)
+    failures = []
+    for j, (nu, (status[j], flow, failure)) in enumerate(zip(nu_walls, _continuation(material, theta, nu_walls,
+                                                                                      rtol))):
         if flow is not None:
             values[:, j] = _values(flow)
-            guess = flow.u_slip
         if failure:
             failures.append((float(theta), float(nu), failure))
     return {"status": status, "values": values, "failures": failures}
@@ -201,17 +210,19 @@ def _crossing(material, task, rtol):
     """The flow with dnu0/dz(0) = 0 between two neighbours of a row (Brent in log nu0(0))."""
     theta, nu_a, nu_b, u_guess = task
 
+    flows = {}
+
     def slope(log_nu):
-        status, flow, _ = _solve(material, theta, math.exp(log_nu), u_guess, rtol)
-        if flow is None:
+        status, flows[log_nu], _ = _solve(material, theta, math.exp(log_nu), u_guess, rtol)
+        if flows[log_nu] is None:
             raise NoSteadyFlow("no flow inside the bracket", STATUS[status])
-        return flow.dnu_wall
+        return flows[log_nu].dnu_wall
 
     try:
         log_nu = brentq(slope, math.log(nu_a), math.log(nu_b), xtol=1e-7)
     except NoSteadyFlow:
         return None
-    flow = _solve(material, theta, math.exp(log_nu), u_guess, rtol)[1]
+    flow = flows.get(log_nu) or _solve(material, theta, math.exp(log_nu), u_guess, rtol)[1]
     return float(theta), float(flow.nu_wall), float(flow.h), float(flow.nubar)
 
 
@@ -250,13 +261,8 @@ def profiles(material: Material, theta: float, nu_walls, n_profiles: int, h_wind
     """nu0, u0, T0 of up to n_profiles flows of one row (figure 3), evenly picked among those with
     h <= h_window, on z in [0, 1.5 max h], with their nu_wall, h, nubar. The row is solved once, by
     continuation."""
-    flows, guess = [], None
-    for nu in nu_walls:
-        flow = _solve(material, theta, nu, guess, rtol)[1]
-        if flow is not None:
-            guess = flow.u_slip
-            if flow.h <= h_window:
-                flows.append(flow)
+    flows = [flow for _, flow, _ in _continuation(material, theta, nu_walls, rtol)
+             if flow is not None and flow.h <= h_window]
     if flows:
         picks = np.unique(np.linspace(0, len(flows) - 1, min(n_profiles, len(flows))).round().astype(int))
         flows = [flows[i] for i in picks]

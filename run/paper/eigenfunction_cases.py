@@ -4,9 +4,9 @@ could move them: Table 1's f0 vs Lun's, the printed typos the paper's code may h
 
 Stability is decided on the whole dense Chebyshev spectrum (n vs 0.75 n): the largest Re sigma among the
 eigenvalues the two resolutions reproduce to 10 % (as tests/test_spectrum.py does; SLEPc shift-and-invert
-cannot reach the modes of a stable flow, see the README). Where that is > 0, the unstable mode is computed
-accurately by finite differences (order 8, n 400 vs 300, SLEPc, the eigenvalues nearest Re sigma = 0.5),
-which is run at every point too: it finds unstable modes the dense resolution may miss.
+cannot reach the modes of a stable flow, see the README). At every point the leading physical mode of finite
+differences (order 8, n 400 vs 300, SLEPc, the eigenvalues nearest Re sigma = 0.5) is computed too: it is
+the accurate value of an unstable mode, and finds unstable modes that the dense resolution may miss.
 (The eq1:nu typo is not in the list: it gives growth rates of order 1 to 7, far from the paper's.)
 Prints a Markdown table row by row and writes a JSON file.
 Usage: eigenfunction_cases.py OUT.json [--n N] [--variants NAME ...]
