@@ -82,6 +82,11 @@ class _Shot:
     solution: object = None
     z_cut: float = math.nan
 
+    @property
+    def thick(self) -> bool:
+        """nu0 had not decayed to the far field by Z_LIMIT."""
+        return math.isfinite(self.residual) and not math.isfinite(self.z_cut)
+
 
 def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dense: bool = False,
            rtol: float = RTOL) -> _Shot:
@@ -205,19 +210,19 @@ def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float |
         raise ValueError(f"rtol must be in [1e-14, 1e-4], got {rtol!r}")
     theta = math.radians(theta_deg)
     shoot = functools.lru_cache(maxsize=None)(functools.partial(_shoot, material, theta, nu_wall, rtol=rtol))
-    u_root = _shoot_root(shoot, f"theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}", u_guess,
+    where = f"theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}"
+    u_root = _shoot_root(shoot, where, u_guess,
                          u_rtol=max(1e-15, 1e-2 * rtol))
     shot = shoot(u_root, dense=True)
     if not math.isfinite(shot.z_cut):
-        raise NoSteadyFlow(f"no steady flow at theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}: the thickness "
-                           f"diverges (nu0 has not decayed by z = {Z_LIMIT:g}); the inclination is above the "
-                           f"steady-flow range", "thick")
+        raise _thick(where)
     return _characterise(material, theta_deg, nu_wall, u_root, shot)
 
 
 def _bracket(shoot, u_guess):
     """(lo, hi): the last 'under'/'dense' and first 'over' shot of a geometric scan of U_SLIP_RANGE (from its
-    bottom, or outwards from u_guess); None where no shot of that kind was met."""
+    bottom, or outwards from u_guess); None where no shot of that kind was met. An upward scan stops at an
+    'under' shot whose density has not decayed by Z_LIMIT: larger slip velocities only thicken the layer."""
     low, high = U_SLIP_RANGE
     if u_guess is None or not low < u_guess < high:
         u, step = low, 4.0
@@ -226,7 +231,7 @@ def _bracket(shoot, u_guess):
     first = shoot(u)
     down = first.kind == "over" and u > low
     lo, hi = (None, (u, first)) if first.kind == "over" else ((u, first), None)
-    while (hi if not down else lo) is None:
+    while (hi if not down else lo) is None and not (lo and lo[1].thick):
         u = u / step if down else u * step
         if not low <= u <= high:
             break
@@ -239,8 +244,18 @@ def _bracket(shoot, u_guess):
     return lo, hi
 
 
+def _thick(where):
+    return NoSteadyFlow(f"no steady flow at {where}: the thickness diverges (nu0 has not decayed by z = {Z_LIMIT:g}); "
+                        f"the inclination is above the steady-flow range", "thick")
+
+
 def _shoot_root(shoot, where, u_guess=None, u_rtol=1e-15) -> float:
+    """The slip velocity of the decaying solution. Where both ends of the bracket are shots whose density has
+    not decayed by Z_LIMIT, the flow between them has not either: its thickness diverges (and the residual
+    there, T0'/T0 at Z_LIMIT, is not a smooth function of u_s to root-find on)."""
     lo, hi = _bracket(shoot, u_guess)
+    if hi is None and lo[1].thick:
+        raise _thick(where)
     if hi is None:
         raise NoSteadyFlow(f"no steady flow at {where}: for every slip velocity in {U_SLIP_RANGE} the "
                            f"temperature collapses (T0 -> 0) or the density reaches nu_m before the far field", "collapse")
@@ -258,6 +273,8 @@ def _shoot_root(shoot, where, u_guess=None, u_rtol=1e-15) -> float:
             b, sb = mid, sm
         else:
             a, sa = mid, sm
+    if sa.thick and sb.thick:
+        raise _thick(where)
     return brentq(lambda u: shoot(u).residual, a, b, xtol=1e-15, rtol=u_rtol, maxiter=200)
 
 
