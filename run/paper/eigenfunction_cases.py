@@ -1,6 +1,9 @@
 """The paper's eigenfunction cases (section 5.2) under the corrected equations and under each ingredient that
 could move them: Table 1's f0 vs Lun's, the printed typos the paper's code may have carried
-(model.PAPER_TYPOS), z_max and resolution. Each (h, nubar) is inverted with that variant's own base flow.
+(model.PAPER_TYPOS), z_max, resolution, the paper's far-field condition at a small z_max and the definition
+of h. Each (h, nubar) is inverted with that variant's own base flow; with --h-levels, the corrected
+equations are also solved with h defined where nu0 falls to another fraction of its maximum than the
+paper's 1 % (nubar the mean density over [0, h]).
 
 Stability is decided on the whole dense Chebyshev spectrum (n vs 0.75 n): the largest Re sigma among the
 eigenvalues the two resolutions reproduce to 10 % (as tests/test_spectrum.py does; SLEPc shift-and-invert
@@ -9,15 +12,20 @@ differences (order 8, n 400 vs 300, SLEPc, the eigenvalues nearest Re sigma = 0.
 the accurate value of an unstable mode, and finds unstable modes that the dense resolution may miss.
 (The eq1:nu typo is not in the list: it gives growth rates of order 1 to 7, far from the paper's.)
 Prints a Markdown table row by row and writes a JSON file.
-Usage: eigenfunction_cases.py OUT.json [--n N] [--variants NAME ...]
+Usage: eigenfunction_cases.py OUT.json [--n N] [--variants NAME ...] [--h-levels FRACTION ...]
 """
 import argparse
 import dataclasses
 import json
+import math
 import sys
 import time
 
-from granslepc import inverse, spectrum
+import numpy as np
+from scipy.integrate import quad
+from scipy.optimize import brentq, root
+
+from granslepc import baseflow, inverse, spectrum
 from granslepc.baseflow import NoSteadyFlow
 from granslepc.model import Material
 from granslepc.operator import StabilityProblem
@@ -38,11 +46,11 @@ VARIANTS = {  # name: Material keywords
 BASE_FLOW_TYPOS = {"eq0:T0"}  # the only typo that changes the base flow
 
 
-def rightmost(flow, k, n, z_max_factor=1.0):
+def rightmost(flow, k, n, z_max_factor=1.0, farfield="exact", z_max=None):
     """{'dense': sigma and error of the rightmost resolved dense eigenvalue, 'fd': the leading physical FD
-    mode, or None}."""
-    problem = StabilityProblem(flow, k)
-    z_max = spectrum.default_z_max(flow.h, k) * z_max_factor
+    mode, or None}; z_max defaults to z_max_factor times spectrum.default_z_max."""
+    problem = StabilityProblem(flow, k, farfield=farfield)
+    z_max = z_max or spectrum.default_z_max(flow.h, k) * z_max_factor
     s = spectrum.compute(problem, method="cheb", n=n, z_max=z_max)
     m = max((m for m in s.modes if m.error <= 0.1 * abs(m.sigma) + 1e-10), key=lambda m: m.sigma.real)
     out = {"dense": {"re": m.sigma.real, "im": m.sigma.imag, "error": m.error}, "fd": None}
@@ -52,23 +60,60 @@ def rightmost(flow, k, n, z_max_factor=1.0):
     return out
 
 
+def thickness(flow, level):
+    """(h, nubar) with h where nu0 falls to `level` times its maximum (the paper: level 0.01)."""
+    above = lambda z: flow.state(np.array([z]))[0][0] - level * flow.nu_max
+    z_hi = flow.h
+    while above(z_hi) > 0:
+        z_hi *= 2
+    h = brentq(above, flow.z_nu_max, z_hi, xtol=1e-12)
+    return h, quad(lambda z: flow.state(np.array([z]))[0][0], 0.0, h, epsabs=1e-12, limit=200)[0] / h
+
+
+def invert_with_level(flow, h, nubar, level):
+    """The corrected-equation flow whose (h, nubar) with the threshold `level` is the target, from `flow`."""
+    def residual(x):
+        trial = baseflow.solve(flow.material, float(x[0]), math.exp(x[1]), u_guess=flow.u_slip)
+        h_t, nubar_t = thickness(trial, level)
+        return [math.log(h_t / h), nubar_t - nubar]
+
+    sol = root(residual, [flow.theta_deg, math.log(flow.nu_wall)], method="hybr", options={"xtol": 1e-10})
+    if not sol.success or max(map(abs, sol.fun)) > 1e-7:
+        raise NoSteadyFlow(f"h level {level}: {sol.message}")
+    return baseflow.solve(flow.material, float(sol.x[0]), math.exp(sol.x[1]), u_guess=flow.u_slip)
+
+
+def base_flow(flow_key, h, nubar):
+    """The flow of (h, nubar): ("typos", names) with those base-flow typos, or ("h level", fraction) with that
+    definition of h."""
+    kind, value = flow_key
+    if kind == "typos":
+        return inverse.solve(Material(paper_typos=value), h, nubar)
+    return invert_with_level(inverse.solve(Material(), h, nubar), h, nubar, value)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("output")
     p.add_argument("--n", type=int, default=200)
-    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS), metavar="NAME")
+    p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS), metavar="NAME")
+    p.add_argument("--h-levels", nargs="*", type=float, default=[], metavar="FRACTION",
+                   help="also define h where nu0 is FRACTION of its maximum (corrected equations)")
     a = p.parse_args()
     flows, rows = {}, []
     print("| variant | case | k | theta, nu0(0) | rightmost resolved dense sigma | leading physical FD sigma |\n"
           "|---|---|---|---|---|---|", flush=True)
-    for variant in a.variants:
-        material = Material(**VARIANTS[variant])
-        flow_key = tuple(sorted(set(material.paper_typos) & BASE_FLOW_TYPOS))
+    variants = [(name, Material(**VARIANTS[name]),
+                 ("typos", tuple(sorted(set(Material(**VARIANTS[name]).paper_typos) & BASE_FLOW_TYPOS))))
+                for name in a.variants]
+    variants += [(f"corrected, h at {100 * level:g} % of max", Material(), ("h level", level))
+                 for level in a.h_levels]
+    for variant, material, flow_key in variants:
         for case, (h, nubar, ks) in CASES.items():
             t0 = time.time()
             if (flow_key, case) not in flows:
                 try:
-                    flows[flow_key, case] = inverse.solve(Material(paper_typos=flow_key), h, nubar)
+                    flows[flow_key, case] = base_flow(flow_key, h, nubar)
                 except NoSteadyFlow as exc:
                     flows[flow_key, case] = str(exc)
             if isinstance(flows[flow_key, case], str):
@@ -78,12 +123,16 @@ def main():
                 continue
             flow = dataclasses.replace(flows[flow_key, case], material=material)
             for k in ks:
-                checks = [("", a.n, 1.0)] + ([("z_max x2", a.n, 2.0), ("n x1.5", int(1.5 * a.n), 1.0)]
-                                             if variant == "corrected" and (h, k) == (8.0, 0.4) else [])
-                for label, n, zf in checks:
+                checks = [("", {})]
+                if variant == "corrected" and (h, k) == (8.0, 0.4):
+                    checks += [("z_max x2", {"z_max_factor": 2.0}), ("n x1.5", {"n": int(1.5 * a.n)}),
+                               *((f"paper far field, z_max {z}", {"farfield": "paper", "z_max": z})
+                                 for z in (10.0, 24.0))]
+                for label, options in checks:
+                    options = {"n": a.n, **options}
                     rows.append({"variant": variant + (f", {label}" if label else ""), "case": case, "h": h,
                                  "nubar": nubar, "k": k, "theta_deg": flow.theta_deg, "nu_wall": flow.nu_wall,
-                                 "n": n, "mode": rightmost(flow, k, n, zf)})
+                                 "n": options["n"], "mode": rightmost(flow, k, **options)})
                     _print(rows[-1])
             print(f"{variant:28s} {case:24s} {time.time() - t0:6.1f} s", file=sys.stderr, flush=True)
     with open(a.output, "w") as fh:

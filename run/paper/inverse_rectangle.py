@@ -45,7 +45,7 @@ def main():
         for r in rows:
             cell = f"{r['theta_deg']:.3f}" if "theta_deg" in r else "none"
             table[H.index(r["h"]), NUBAR.index(r["nubar"])] = f"{cell} ({r['seconds']:.0f} s)"
-        print("| h \\ nubar | " + " | ".join(map(str, NUBAR)) + " |\n|---" * (len(NUBAR) + 1) + "|")
+        print("| h \\ nubar | " + " | ".join(map(str, NUBAR)) + " |\n" + "|---" * (len(NUBAR) + 1) + "|")
         for i, h in enumerate(H):
             print(f"| {h} | " + " | ".join(table[i]) + " |")
 
