@@ -8,7 +8,8 @@ point where the solver itself fails as "failed": the atlas never aborts on one p
 Existence range: theta_min and theta_max are the extreme angles of flows with 1 <= h <= h_max (a flow thinner
 than a grain is no flow, see baseflow). By default h_max is infinite, the paper's definition ("for angles
 above 23 degrees the thickness diverges"): the top of the range is reached by dilute, very thick flows;
-h_max = 30 gives the range within the window of figure 2 instead. On the grid
+h_max = 30 gives the range within the window of figure 2 instead; that end is a lower bound, since near the top
+of the domain h is not monotone in theta along a column (docs/paper-typos.md). On the grid
 columns that reach the extreme grid row, the end of the range is located by bisection in theta; where the
 best column lies inside the grid, the end is then maximised (minimised) continuously over nu0(0) between its
 neighbours by bounded Brent, each value again by bisection. Where it lies on the first or last column, the

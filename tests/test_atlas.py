@@ -28,7 +28,8 @@ def reference():
 
 def test_existence_range_e06_phi005(reference):
     """Paper: 14 to 23 degrees (above 23 the thickness diverges). Within figure 2's window (h <= 30) the top
-    is lower (about 22.5 on a fine grid, run/paper/atlas-e0.6-phi0.05; a lower bound on these coarse rows)."""
+    is lower: the inverse map finds 22.73 at h = 30 (docs/inverse-map.md); the atlas's value with h_max is a lower
+    bound (docs/paper-typos.md)."""
     a, ex = reference
     assert ex["bracketed"]
     assert abs(ex["theta_min_deg"] - 14.0) <= 1.0 and abs(ex["theta_max_deg"] - 23.0) <= 1.0, ex
