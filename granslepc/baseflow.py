@@ -202,7 +202,8 @@ def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float |
     """The steady uniform flow at inclination theta (degrees) and wall density nu0(0) (section 3.1).
 
     u_guess (a slip velocity, e.g. of a neighbouring flow) starts the bracketing there instead of at the
-    bottom of U_SLIP_RANGE; rtol is the ODE tolerance (the atlas uses a looser one than the default).
+    bottom of U_SLIP_RANGE (which is scanned as well where that finds no flow); rtol is the ODE tolerance
+    (the atlas uses a looser one than the default).
     """
     check_angle(theta_deg)
     check_wall_density(material, nu_wall)
@@ -211,8 +212,15 @@ def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float |
     theta = math.radians(theta_deg)
     shoot = functools.lru_cache(maxsize=None)(functools.partial(_shoot, material, theta, nu_wall, rtol=rtol))
     where = f"theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}"
-    u_root = _shoot_root(shoot, where, u_guess,
-                         u_rtol=max(1e-15, 1e-2 * rtol))
+    u_rtol = max(1e-15, 1e-2 * rtol)
+    try:
+        u_root = _shoot_root(shoot, where, u_guess, u_rtol)
+    except NoSteadyFlow:
+        if u_guess is None:
+            raise
+        # the kind of shot is not monotone in u_s (dense walls: 'over' just above the root, 'dense' further
+        # up), so a scan from a neighbour's slip velocity can run away from the root: scan from the bottom
+        u_root = _shoot_root(shoot, where, None, u_rtol)
     shot = shoot(u_root, dense=True)
     if not math.isfinite(shot.z_cut):
         raise _thick(where)

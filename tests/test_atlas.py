@@ -83,13 +83,20 @@ def test_printed_tan_theta_leaves_no_flow_in_figure_2():
     assert window(Material(paper_typos=("eq0:T0",))) == 0
 
 
-@pytest.mark.parametrize("phi, inverted", [(0.35, False), (0.25, True)])
-def test_inverted_profiles_only_below_phi_03(phi, inverted):
-    """Paper: no inverted density profile for phi > 0.3; below, inverted ones exist. At these phi steady
-    flows exist only for dense walls, hence the grid."""
+@pytest.mark.parametrize("phi", [0.35, 0.25])
+def test_inverted_profiles_vanish_above_phi_03(phi):
+    """Paper: no inverted density profile for phi > 0.3; below, inverted ones exist. With the corrected
+    equations, phi = 0.35 still has inverted profiles, but only for near-packing walls and only just: the
+    density maximum exceeds nu0(0) by less than 1e-4 (at most 3.9e-5 on a 0.5-degree grid of 24-29.5 degrees x
+    nu0(0) 0.3-0.599), against up to 17 % at phi = 0.25 (docs/paper-typos.md). At these phi steady flows
+    exist only for dense walls, hence the grid."""
     a = atlas.compute(Material(e=0.6, phi=phi), DENSE, rtol=RTOL, roots=False)
     assert (a.status == 0).any()
-    assert a.inverted.any() == inverted
+    excess = np.where(a.inverted, a.table["nu_max"] / np.asarray(DENSE.nu_wall)[None, :] - 1.0, 0.0)
+    if phi > 0.3:
+        assert excess.max() < 1e-3, excess.max()
+    else:
+        assert excess.max() > 0.05, excess.max()
 
 
 def test_bad_points_are_recorded_not_raised():
