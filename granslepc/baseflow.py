@@ -215,23 +215,29 @@ def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float |
     u_rtol = max(1e-15, 1e-2 * rtol)
     try:
         u_root = _shoot_root(shoot, where, u_guess, u_rtol)
-    except NoSteadyFlow:
+    except NoSteadyFlow as exc:
         if u_guess is None:
             raise
         # the kind of shot is not monotone in u_s (dense walls: 'over' just above the root, 'dense' further
-        # up), so a scan from a neighbour's slip velocity can run away from the root: scan from the bottom
-        u_root = _shoot_root(shoot, where, None, u_rtol)
+        # up), so a scan from a neighbour's slip velocity can run away from the root: scan up to it from the
+        # bottom (cheap: small slip velocities give thin, quickly decaying shots)
+        try:
+            u_root = _shoot_root(shoot, where, None, u_rtol, u_stop=u_guess)
+        except NoSteadyFlow:
+            raise exc from None
     shot = shoot(u_root, dense=True)
     if not math.isfinite(shot.z_cut):
         raise _thick(where)
     return _characterise(material, theta_deg, nu_wall, u_root, shot)
 
 
-def _bracket(shoot, u_guess):
+def _bracket(shoot, u_guess, u_stop=None):
     """(lo, hi): the last 'under'/'dense' and first 'over' shot of a geometric scan of U_SLIP_RANGE (from its
-    bottom, or outwards from u_guess); None where no shot of that kind was met. An upward scan stops at an
-    'under' shot whose density has not decayed by Z_LIMIT: larger slip velocities only thicken the layer."""
+    bottom, or outwards from u_guess; a scan from the bottom goes no higher than u_stop); None where no shot
+    of that kind was met. An upward scan stops at an 'under' shot whose density has not decayed by Z_LIMIT:
+    larger slip velocities only thicken the layer."""
     low, high = U_SLIP_RANGE
+    high = min(high, u_stop or high)
     if u_guess is None or not low < u_guess < high:
         u, step = low, 4.0
     else:
@@ -257,11 +263,11 @@ def _thick(where):
                         f"the inclination is above the steady-flow range", "thick")
 
 
-def _shoot_root(shoot, where, u_guess=None, u_rtol=1e-15) -> float:
+def _shoot_root(shoot, where, u_guess=None, u_rtol=1e-15, u_stop=None) -> float:
     """The slip velocity of the decaying solution. Where both ends of the bracket are shots whose density has
     not decayed by Z_LIMIT, the flow between them has not either: its thickness diverges (and the residual
     there, T0'/T0 at Z_LIMIT, is not a smooth function of u_s to root-find on)."""
-    lo, hi = _bracket(shoot, u_guess)
+    lo, hi = _bracket(shoot, u_guess, u_stop)
     if hi is None and lo[1].thick:
         raise _thick(where)
     if hi is None:
