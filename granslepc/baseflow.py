@@ -216,11 +216,11 @@ def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float |
     try:
         u_root = _shoot_root(shoot, where, u_guess, u_rtol)
     except NoSteadyFlow as exc:
-        if u_guess is None:
+        if u_guess is None or exc.reason not in ("collapse", "thick"):
             raise
         # the kind of shot is not monotone in u_s (dense walls: 'over' just above the root, 'dense' further
-        # up), so a scan from a neighbour's slip velocity can run away from the root: scan up to it from the
-        # bottom (cheap: small slip velocities give thin, quickly decaying shots)
+        # up), so a scan upwards from a neighbour's slip velocity can run away from the root: scan up to it
+        # from the bottom (cheap: small slip velocities give thin, quickly decaying shots)
         try:
             u_root = _shoot_root(shoot, where, None, u_rtol, u_stop=u_guess)
         except NoSteadyFlow:

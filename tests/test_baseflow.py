@@ -43,6 +43,20 @@ def test_inverse_map_round_trip(h, nubar, guess):
     assert math.isclose(again.h, h, rel_tol=1e-8) and math.isclose(again.nubar, nubar, rel_tol=1e-8)
 
 
+def test_a_neighbours_slip_velocity_does_not_hide_the_flow():
+    """phi 0.35, 28 deg: the flow at nu0(0) = 0.59 has u_s = 0.1007; its neighbour at 0.5425 has 0.2708. Above
+    the root the shots reach packing, so a scan started from the neighbour's u_s runs away from the root; the
+    solver must still find the same flow as a scan from the bottom (the decaying solution: residual ~ 0)."""
+    material = Material(e=0.6, phi=0.35)
+    neighbour = baseflow.solve(material, 28.0, 0.5425, rtol=1e-8)
+    fresh = baseflow.solve(material, 28.0, 0.59, rtol=1e-8)
+    guessed = baseflow.solve(material, 28.0, 0.59, u_guess=neighbour.u_slip, rtol=1e-8)
+    assert neighbour.u_slip > 2 * fresh.u_slip
+    assert guessed.u_slip == pytest.approx(fresh.u_slip, rel=1e-7) and guessed.h == pytest.approx(fresh.h, rel=1e-7)
+    far = fresh.profiles(np.array([fresh.z_cut]))
+    assert abs(far["dT0"][0]) < 1e-5 * far["T0"][0]
+
+
 @pytest.mark.parametrize("theta, nu_wall, why", [(12.0, 0.3, "heat to infinity|thinner than a grain"),
                                                  (16.0, 0.2, "thinner than a grain"),
                                                  (22.5, 0.3, "collapses|nu_m")])
