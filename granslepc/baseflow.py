@@ -26,6 +26,7 @@ from .model import Material
 
 NU_CUT = 1e-9          # nu0 / nu0(0) where the far field starts
 RTOL, ATOL = 1e-11, 1e-14
+H_LEVEL = 0.01         # h is where nu0 falls to H_LEVEL times its maximum (paper section 3.2)
 Z_LIMIT = 5000.0       # a flow not decayed by then is "thickness diverging"
 U_SLIP_RANGE = (1e-4, 1e5)
 
@@ -155,6 +156,14 @@ class BaseFlow:
     def inverted(self) -> bool:
         """Density maximum inside the flow rather than at the plane (paper section 3.2)."""
         return self.z_nu_max > 0.0
+
+    def thickness(self, level: float = H_LEVEL) -> tuple:
+        """(h, nubar) with h where nu0 falls to `level` times its maximum (the paper's 1 % by default) and
+        nubar the mean of nu0 over [0, h]: for other definitions of the thickness."""
+        found = _thickness(self._solution, self.nu_max, level)
+        if found is None:
+            raise ValueError(f"level must be in (nu0 at the far-field cut / nu_max, 1), got {level!r}")
+        return found
 
     @property
     def dnu_wall(self) -> float:
@@ -305,17 +314,27 @@ def _characterise(material, theta_deg, nu_wall, u_slip, shot) -> BaseFlow:
         res = minimize_scalar(lambda z: -sol.sol(z)[0], bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-12})
         z_max, nu_max = float(res.x), float(-res.fun)
-    level = 0.01 * nu_max
-    above = np.nonzero(nu_nodes >= level)[0]
-    j = above[-1]
-    if j + 1 >= len(z_nodes):
+    found = _thickness(sol, nu_max, H_LEVEL)
+    if found is None:
         raise NoSteadyFlow("density never drops to 1% of its maximum", "thick")
-    h = brentq(lambda z: sol.sol(z)[0] - level, z_nodes[j], z_nodes[j + 1], xtol=1e-13)
+    h, nubar = found
     if h < 1.0:
         raise NoSteadyFlow(f"no steady flow at theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}: the flow is "
                            f"thinner than a grain (h = {h:.3g} < 1); the inclination is below the steady-flow range",
                            "thin")
-    nubar = float(sol.sol(h)[4] / h)
     T_wall = float(sol.y[2][0])
     return BaseFlow(material, float(theta_deg), float(nu_wall), float(u_slip), T_wall, float(h), nubar,
                     float(nu_max), float(z_max), float(shot.z_cut), sol)
+
+
+def _thickness(sol, nu_max, level):
+    """(h, nubar) of a shot's solution: h where nu0 last falls to level * nu_max (between ODE nodes, by
+    Brent), nubar from the integrated nu0 (the fifth state component); None where it never does."""
+    if not 0 < level < 1:
+        return None
+    z_nodes, nu_nodes = sol.t, sol.y[0]
+    j = np.nonzero(nu_nodes >= level * nu_max)[0][-1]
+    if j + 1 >= len(z_nodes):
+        return None
+    h = brentq(lambda z: sol.sol(z)[0] - level * nu_max, z_nodes[j], z_nodes[j + 1], xtol=1e-13)
+    return float(h), float(sol.sol(h)[4] / h)

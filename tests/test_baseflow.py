@@ -32,6 +32,14 @@ def test_h_and_nubar_definitions():
     z = np.linspace(0, b.h, 20001)
     assert math.isclose(np.trapz(b.state(z)[0], z) / b.h, b.nubar, rel_tol=1e-6)
     assert b.inverted and b.z_nu_max > 0
+    assert b.thickness() == (b.h, b.nubar)
+    for level in (0.001, 0.1):   # other definitions of the thickness (run/paper/eigenfunction_cases.py)
+        h, nubar = b.thickness(level)
+        assert math.isclose(b.state([h])[0][0], level * b.nu_max, rel_tol=1e-8) and (h > b.h) == (level < 0.01)
+        z = np.linspace(0, h, 20001)
+        assert math.isclose(np.trapz(b.state(z)[0], z) / h, nubar, rel_tol=1e-6)
+    with pytest.raises(ValueError, match="level"):
+        b.thickness(1.0)
 
 
 @pytest.mark.parametrize("h, nubar, guess", [(12.8, 0.13, (21.2, 0.06)), (10.0, 0.13, (20.5, 0.1)),

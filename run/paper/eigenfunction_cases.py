@@ -21,9 +21,7 @@ import math
 import sys
 import time
 
-import numpy as np
-from scipy.integrate import quad
-from scipy.optimize import brentq, root
+from scipy.optimize import root
 
 from granslepc import baseflow, inverse, spectrum
 from granslepc.baseflow import NoSteadyFlow
@@ -60,21 +58,11 @@ def rightmost(flow, k, n, z_max_factor=1.0, farfield="exact", z_max=None):
     return out
 
 
-def thickness(flow, level):
-    """(h, nubar) with h where nu0 falls to `level` times its maximum (the paper: level 0.01)."""
-    above = lambda z: flow.state(np.array([z]))[0][0] - level * flow.nu_max
-    z_hi = flow.h
-    while above(z_hi) > 0:
-        z_hi *= 2
-    h = brentq(above, flow.z_nu_max, z_hi, xtol=1e-12)
-    return h, quad(lambda z: flow.state(np.array([z]))[0][0], 0.0, h, epsabs=1e-12, limit=200)[0] / h
-
-
 def invert_with_level(flow, h, nubar, level):
     """The corrected-equation flow whose (h, nubar) with the threshold `level` is the target, from `flow`."""
     def residual(x):
         trial = baseflow.solve(flow.material, float(x[0]), math.exp(x[1]), u_guess=flow.u_slip)
-        h_t, nubar_t = thickness(trial, level)
+        h_t, nubar_t = trial.thickness(level)
         return [math.log(h_t / h), nubar_t - nubar]
 
     sol = root(residual, [flow.theta_deg, math.log(flow.nu_wall)], method="hybr", options={"xtol": 1e-10})
@@ -103,9 +91,9 @@ def main():
     flows, rows = {}, []
     print("| variant | case | k | theta, nu0(0) | rightmost resolved dense sigma | leading physical FD sigma |\n"
           "|---|---|---|---|---|---|", flush=True)
-    variants = [(name, Material(**VARIANTS[name]),
-                 ("typos", tuple(sorted(set(Material(**VARIANTS[name]).paper_typos) & BASE_FLOW_TYPOS))))
-                for name in a.variants]
+    materials = {name: Material(**VARIANTS[name]) for name in a.variants}
+    variants = [(name, m, ("typos", tuple(sorted(set(m.paper_typos) & BASE_FLOW_TYPOS))))
+                for name, m in materials.items()]
     variants += [(f"corrected, h at {100 * level:g} % of max", Material(), ("h level", level))
                  for level in a.h_levels]
     for variant, material, flow_key in variants:
