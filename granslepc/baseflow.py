@@ -20,6 +20,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from . import codegen
 from . import linearization as lin
 from . import model
 from .model import Material
@@ -65,14 +66,19 @@ def _symbols_for(names, max_order):
 
 @functools.lru_cache(maxsize=None)
 def _compiled(typos: tuple = ()):
-    """Scalar (math-module) right-hand side and wall values in terms of the f_i values."""
-    rhs = lin.base_flow_rhs(typos)
-    args = (lin.NU, lin.T, lin.TP, lin.g.theta, lin.g.e, *_symbols_for(_RHS_FUNCTIONS, 1))
-    rhs_fn = sp.lambdify(args, [lin.to_symbols(rhs[key]) for key in ("dnu", "du", "d2T")], modules="math",
-                         cse=True)
-    wall = lin.base_flow_wall_values(typos)
-    wall_args = (lin.U_SLIP, lin.g.theta, lin.g.e_w, lin.g.phi, *_symbols_for(_WALL_FUNCTIONS, 0))
-    wall_fn = sp.lambdify(wall_args, [lin.to_symbols(wall["T0"]), lin.to_symbols(wall["dT0"])], modules="math")
+    """Scalar (math-module) right-hand side and wall values in terms of the f_i values (generated once, cached)."""
+    def build_rhs():
+        rhs = lin.base_flow_rhs(typos)
+        args = (lin.NU, lin.T, lin.TP, lin.g.theta, lin.g.e, *_symbols_for(_RHS_FUNCTIONS, 1))
+        return args, [lin.to_symbols(rhs[key]) for key in ("dnu", "du", "d2T")], None
+
+    def build_wall():
+        wall = lin.base_flow_wall_values(typos)
+        args = (lin.U_SLIP, lin.g.theta, lin.g.e_w, lin.g.phi, *_symbols_for(_WALL_FUNCTIONS, 0))
+        return args, [lin.to_symbols(wall["T0"]), lin.to_symbols(wall["dT0"])], None
+
+    rhs_fn, _ = codegen.compiled("base_flow_rhs_scalar", typos, build_rhs, modules="math")
+    wall_fn, _ = codegen.compiled("base_flow_wall", typos, build_wall, modules="math")
     return rhs_fn, wall_fn
 
 

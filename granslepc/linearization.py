@@ -24,6 +24,7 @@ import functools
 import numpy as np
 import sympy as sp
 
+from . import codegen
 from . import governing as g
 from .model import FUNCTIONS, MAX_ORDER
 
@@ -178,31 +179,35 @@ def operator_matrices(real: bool = True, typos: tuple = ()) -> dict:
     return mats
 
 
-def _lambdify_entries(matrices: dict, args):
-    entries = [(name, i, j, expr) for name, m in matrices.items()
-               for i in range(m.rows) for j in range(m.cols) if expr_nonzero(expr := m[i, j])]
-    fn = sp.lambdify(args, [to_symbols(expr) for *_, expr in entries], modules="numpy", cse=True)
-    shapes = {name: m.shape for name, m in matrices.items()}
-    return fn, [(name, i, j) for name, i, j, _ in entries], shapes
-
-
 def expr_nonzero(expr) -> bool:
     return not (expr == 0 or expr.is_zero is True)
 
 
-@functools.lru_cache(maxsize=None)
 def numeric_operator(real: bool = True, typos: tuple = ()):
-    """Compiled coefficient functions: see :func:`evaluate_operator`."""
-    return _lambdify_entries(operator_matrices(real, typos), STATE + F_SYMBOLS + PARAMETERS)
+    """Compiled coefficient functions (generated once, cached: see codegen): (fn, [(name, i, j)], shapes)."""
+    return _numeric_operator(real, typos)
+
+
+@functools.lru_cache(maxsize=None)
+def _numeric_operator(real, typos):
+    def build():
+        matrices = operator_matrices(real, typos)
+        entries = [(name, i, j, expr) for name, m in matrices.items()
+                   for i in range(m.rows) for j in range(m.cols) if expr_nonzero(expr := m[i, j])]
+        meta = {"keys": [(name, i, j) for name, i, j, _ in entries],
+                "shapes": {name: tuple(m.shape) for name, m in matrices.items()}}
+        return STATE + F_SYMBOLS + PARAMETERS, [to_symbols(expr) for *_, expr in entries], meta
+    fn, meta = codegen.compiled("operator", (real, typos), build)
+    return fn, meta["keys"], meta["shapes"]
 
 
 @functools.lru_cache(maxsize=None)
 def numeric_base_flow_rhs(typos: tuple = ()):
-    rhs = base_flow_rhs(typos)
-    names = list(rhs)
-    fn = sp.lambdify(STATE + F_SYMBOLS + PARAMETERS[:4], [to_symbols(rhs[n]) for n in names],
-                     modules="numpy", cse=True)
-    return fn, names
+    def build():
+        rhs = base_flow_rhs(typos)
+        names = list(rhs)
+        return STATE + F_SYMBOLS + PARAMETERS[:4], [to_symbols(rhs[n]) for n in names], names
+    return codegen.compiled("base_flow_rhs", typos, build)
 
 
 def evaluate_operator(state, fvals, params, real: bool = True, typos: tuple = ()) -> dict:

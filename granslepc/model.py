@@ -102,9 +102,12 @@ def symbolic_functions(g0_kind: str, bulk_viscosity: str, nu=NU, e=E, nu_m=NU_M)
 
 @functools.lru_cache(maxsize=None)
 def _evaluator(g0_kind: str, bulk_viscosity: str, names: tuple, max_order: int, module: str):
-    funcs = symbolic_functions(g0_kind, bulk_viscosity)
-    exprs = [sp.diff(funcs[name], NU, order) for name in names for order in range(max_order + 1)]
-    return sp.lambdify((NU, E, NU_M), exprs, modules=module, cse=True)
+    from . import codegen
+
+    def build():
+        funcs = symbolic_functions(g0_kind, bulk_viscosity)
+        return (NU, E, NU_M), [sp.diff(funcs[name], NU, order) for name in names for order in range(max_order + 1)], None
+    return codegen.compiled("constitutive", (g0_kind, bulk_viscosity, names, max_order), build, modules=module)[0]
 
 
 def constitutive(material: Material, nu, names: tuple = FUNCTIONS, max_order: int = MAX_ORDER) -> dict:
