@@ -6,13 +6,22 @@ halving whenever a trial point has no steady flow or does not reduce |r|. Conver
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
+import hashlib
+import logging
 import math
+import os
+import tempfile
 
 import numpy as np
 
-from . import atlas, baseflow
+from . import atlas, baseflow, codegen
+from .atlas import Grid
 from .baseflow import BaseFlow, NoSteadyFlow
 from .model import Material
+
+log = logging.getLogger(__name__)
 
 def check_target(h: float, nubar: float, material: Material) -> None:
     if not (isinstance(h, (int, float)) and 1.0 <= h < baseflow.Z_LIMIT):
@@ -95,11 +104,21 @@ def _newton(material, h, nubar, x, flow, tol, rtol, steps, max_iter, J=None):
 def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=None,
           max_iter: int = 40) -> BaseFlow:
     """The steady flow of thickness h and mean density nubar; NoSteadyFlow if Newton cannot reach it.
-    Without a guess, it starts from the guess atlas (atlas.guess)."""
+    Without a guess, Newton starts from the guess table (:func:`guess_table`), and where that fails from the
+    refined guess (:func:`refined_guess`)."""
     check_target(h, nubar, material)
     if not 1e-12 <= tol <= 1e-2:
         raise ValueError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
-    theta0, nu0 = guess or atlas.guess(material, h, nubar)
+    if guess is not None:
+        return _solve_from(material, h, nubar, tol, guess, max_iter)
+    try:
+        return _solve_from(material, h, nubar, tol, _locate(guess_table(material), h, nubar), max_iter)
+    except NoSteadyFlow:
+        return _solve_from(material, h, nubar, tol, refined_guess(material, h, nubar), max_iter)
+
+
+def _solve_from(material, h, nubar, tol, guess, max_iter):
+    theta0, nu0 = guess
     x = np.array([theta0, math.log(nu0)])
     try:
         flow = _flow(material, x, rtol=STAGES[0][0])
@@ -119,3 +138,118 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
                        f"{x[0]:.6g} deg, nu_wall = {math.exp(x[1]):.6g}: h = {flow.h:.6g}, nubar = {flow.nubar:.6g}); "
                        f"(h, nubar) is probably outside the steady-flow domain for e = {material.e}, "
                        f"phi = {material.phi}")
+
+
+GUESS_GRID = Grid.spaced((8.0, 40.0), 17, (0.002, 0.58), 10)
+GUESS_FINE = (0.5, 16)      # second guess atlas over the rows holding flows: row spacing (deg), columns
+GUESS_REFINE = ((2.0, 2.5), (0.5, 1.3))   # local grids: half-widths in theta (deg) and factors in nu0(0)
+
+
+GUESS_TABLE_VERSION = 1   # part of the table's key: bump when GUESS_GRID, GUESS_FINE or the table layout change
+PACKAGE_TABLES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class GuessTable:
+    """Where the steady flows of a material lie: status, h and nubar over a (theta, nu0(0)) grid."""
+
+    material: Material
+    grid: Grid
+    status: np.ndarray
+    table: dict
+
+
+def _table_key(material: Material) -> str:
+    text = repr((GUESS_TABLE_VERSION, dataclasses.astuple(material), GUESS_GRID, GUESS_FINE))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _table_files(material: Material) -> list[str]:
+    name = f"guess-{_table_key(material)}.npz"
+    return [os.path.join(PACKAGE_TABLES, name), os.path.join(codegen.cache_dir(), name)]
+
+
+def _atlas_table(material: Material) -> GuessTable:
+    """GUESS_GRID, then a finer atlas over its rows that hold flows (one coarse row spacing either side): the
+    steady-flow domain is narrow in theta near its top (thick, dense flows), which coarse rows miss."""
+    coarse = atlas.compute(material, GUESS_GRID, h_max=math.inf, rtol=1e-6, roots=False)
+    rows = np.asarray(GUESS_GRID.theta_deg)[(coarse.status == 0).any(axis=1)]
+    result = coarse
+    if rows.size:
+        spacing = GUESS_GRID.theta_deg[1] - GUESS_GRID.theta_deg[0]
+        lo, hi = max(rows.min() - spacing, 0.5), min(rows.max() + spacing, 89.5)
+        step, n_nu = GUESS_FINE
+        fine = Grid.spaced((lo, hi), int(round((hi - lo) / step)) + 1,
+                           (GUESS_GRID.nu_wall[0], GUESS_GRID.nu_wall[-1]), n_nu)
+        result = atlas.compute(material, fine, h_max=math.inf, rtol=1e-6, roots=False)
+    return GuessTable(material, result.grid, result.status,
+                      {"h": result.table["h"], "nubar": result.table["nubar"]})
+
+
+@functools.lru_cache(maxsize=8)
+def guess_table(material: Material) -> GuessTable:
+    """The guess table of `material`: shipped in the package for the paper's materials, else cached under the
+    user's cache directory (codegen.cache_dir), else computed (about 75 s) and cached. A table only gives
+    Newton's starting point; the flow found is the material's own, whatever version computed the table."""
+    for path in _table_files(material):
+        if os.path.exists(path):
+            with np.load(path) as data:
+                grid = Grid(tuple(data["theta_deg"]), tuple(data["nu_wall"]))
+                return GuessTable(material, grid, data["status"], {"h": data["h"], "nubar": data["nubar"]})
+    log.info("building the guess table of %s (once; cached for later runs)", material)
+    table = _atlas_table(material)
+    write_guess_table(table, _table_files(material)[1])
+    return table
+
+
+def write_guess_table(table: GuessTable, path: str) -> None:
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".tmp-", suffix=".npz")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, theta_deg=np.asarray(table.grid.theta_deg), nu_wall=np.asarray(table.grid.nu_wall),
+                     status=table.status, h=table.table["h"], nubar=table.table["nubar"])
+        os.replace(tmp, path)
+    except OSError as exc:
+        log.warning("guess table not cached (%s): each process builds it again", exc)
+
+
+def refined_guess(material: Material, h: float, nubar: float) -> tuple:
+    """(theta, nu_wall) for the inverse map: located on the guess table, then on two local 5 x 5 atlases around
+    that point (GUESS_REFINE), each by interpolation over the triangle holding the target."""
+    theta, nu = _locate(guess_table(material), h, nubar)
+    for half_width, factor in GUESS_REFINE:
+        grid = Grid.spaced((max(theta - half_width, 0.5), min(theta + half_width, 89.5)), 5,
+                           (nu / factor, min(nu * factor, 0.999 * material.nu_m)), 5)
+        theta, nu = _locate(atlas.compute(material, grid, h_max=math.inf, rtol=1e-6, roots=False), h, nubar)
+    return theta, nu
+
+
+def _locate(table, h: float, nubar: float) -> tuple:
+    """Linear interpolation of (theta, log nu0(0)) over the atlas triangle (half a grid cell, all three corners
+    flows) whose image in (log h, nubar) holds the target, else the atlas flow nearest to it."""
+    material = table.material
+    ok = table.status == 0
+    if not ok.any():
+        raise NoSteadyFlow(f"no steady flow on the atlas grid for e = {material.e}, phi = {material.phi}")
+    X = np.log(table.table["h"])
+    Y = table.table["nubar"]
+    T, N = np.meshgrid(table.grid.theta_deg, np.log(table.grid.nu_wall), indexing="ij")
+    target = np.array([math.log(h), nubar])
+    for i in range(ok.shape[0] - 1):
+        for j in range(ok.shape[1] - 1):
+            for tri in (((i, j), (i + 1, j), (i, j + 1)), ((i + 1, j + 1), (i, j + 1), (i + 1, j))):
+                if not all(ok[p] for p in tri):
+                    continue
+                P = np.array([[X[p], Y[p]] for p in tri])
+                M = np.column_stack([P[1] - P[0], P[2] - P[0]])
+                if abs(np.linalg.det(M)) < 1e-300:
+                    continue
+                w1, w2 = np.linalg.solve(M, target - P[0])
+                if w1 >= 0 and w2 >= 0 and w1 + w2 <= 1:
+                    w = np.array([1 - w1 - w2, w1, w2])
+                    return float(w @ [T[p] for p in tri]), float(math.exp(w @ [N[p] for p in tri]))
+    scale = np.array([np.nanstd(X[ok]), np.nanstd(Y[ok])])
+    d = np.where(ok, np.hypot((X - target[0]) / scale[0], (Y - target[1]) / scale[1]), np.inf)
+    i, j = np.unravel_index(np.argmin(d), d.shape)
+    return float(T[i, j]), float(math.exp(N[i, j]))

@@ -26,6 +26,7 @@ def reference():
     return existence((11.0, 25.0), 8, e=0.6, phi=0.05)
 
 
+@pytest.mark.slow
 def test_existence_range_e06_phi005(reference):
     """Paper: 14 to 23 degrees (above 23 the thickness diverges). Within figure 2's window (h <= 30) the top
     is lower: the inverse map finds 22.73 at h = 30 (docs/inverse-map.md); the atlas's value with h_max is a lower
@@ -39,6 +40,7 @@ def test_existence_range_e06_phi005(reference):
     assert a.inverted.any() and not a.failures
 
 
+@pytest.mark.slow
 def test_existence_range_e08(reference):
     """Paper: 11 to 18 degrees for e = 0.8: a higher e lowers the angles. The top agrees (within 1.5 degrees,
     reached at the most dilute wall density of the grid); the bottom, reached by dense flows at nu0(0) = 0.55,
@@ -51,6 +53,7 @@ def test_existence_range_e08(reference):
     assert ex["theta_max_deg"] < ref["theta_max_deg"] - 3 and ex["theta_min_deg"] < ref["theta_min_deg"] - 3
 
 
+@pytest.mark.slow
 def test_maximum_angle_phi015():
     """Paper: the maximum angle rises from about 23 to about 32 degrees when phi goes from 0.05 to 0.15.
     The maximum lies between grid columns, so it is also maximised over nu0(0): no wall density between the
@@ -66,6 +69,7 @@ def test_maximum_angle_phi015():
         assert probe <= ex["theta_max_deg"] + 0.01, (nu_probe, probe, ex)
 
 
+@pytest.mark.slow
 def test_printed_tan_theta_leaves_no_flow_in_figure_2():
     """With the printed tan(theta) of eq 3.5 (paper_typos eq0:T0) in place of tan^2(theta), no steady flow of
     figure 2's window (3 <= h <= 30, nubar >= 0.05) exists at 15-22 degrees, where the corrected equations
@@ -83,6 +87,7 @@ def test_printed_tan_theta_leaves_no_flow_in_figure_2():
     assert window(Material(paper_typos=("eq0:T0",))) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("phi", [0.35, 0.25])
 def test_inverted_profiles_vanish_above_phi_03(phi):
     """Paper: no inverted density profile for phi > 0.3; below, inverted ones exist. With the corrected
@@ -106,6 +111,7 @@ def test_bad_points_are_recorded_not_raised():
     assert {atlas.STATUS[s] for s in a.status.ravel()} <= {"thin", "escape", "collapse", "thick", "no_decay"}
 
 
+@pytest.mark.slow
 def test_boundary_flows_have_a_flat_wall_density():
     a = atlas.compute(Material(), atlas.Grid.spaced((17.0, 20.0), 3, (0.02, 0.5), 8))
     assert a.boundary, "the rows 17-20 degrees cross the inverted boundary"
@@ -114,7 +120,7 @@ def test_boundary_flows_have_a_flat_wall_density():
         assert abs(flow.dnu_wall) < 1e-5 and flow.h == pytest.approx(h, rel=1e-6)
 
 
-@pytest.mark.parametrize("h, nubar", [(1.5, 0.02), (1.5, 0.4), (30.0, 0.02), (10.0, 0.2)])
+@pytest.mark.parametrize("h, nubar", [(1.5, 0.02), (1.5, 0.4), (30.0, 0.02), pytest.param(10.0, 0.2, marks=pytest.mark.slow)])
 def test_inverse_map_from_atlas_guess_round_trips(h, nubar):
     """(h, nubar) -> (theta, nu0(0)) with no user guess: three corners and the centre of the paper's rectangle
     (h 1..30, nubar 0.02..0.4). The fourth corner, (30, 0.4), lies beyond the dense thick flows' edge and takes
@@ -130,3 +136,35 @@ def test_grid_validation():
         atlas.Grid((30.0, 20.0), (0.1, 0.2))
     with pytest.raises(ValueError, match="h_max"):
         atlas.compute(Material(), atlas.Grid((20.0, 21.0), (0.1, 0.2)), h_max=0.5)
+
+
+@pytest.mark.parametrize("material", [Material(), Material(e=0.8, phi=0.12)])
+def test_guess_table_is_shipped_for_the_paper_materials(monkeypatch, material):
+    """The inverse map's guess table of the paper's materials comes with the package: nothing is computed."""
+    def must_not_compute(m):
+        raise AssertionError("the shipped guess table was not used")
+    monkeypatch.setattr(inverse, "_atlas_table", must_not_compute)
+    inverse.guess_table.cache_clear()
+    table = inverse.guess_table(material)
+    inverse.guess_table.cache_clear()
+    assert (table.status == 0).sum() > 50 and np.isfinite(table.table["h"][table.status == 0]).all()
+
+
+def test_guess_table_of_another_material_is_cached(tmp_path, monkeypatch):
+    """A material without a shipped table: computed once, written to the cache directory, read back from it."""
+    monkeypatch.setenv("GRANSLEPC_CACHE_DIR", str(tmp_path))
+    material = Material(e=0.7)
+    grid = atlas.Grid.spaced((19.0, 21.0), 3, (0.05, 0.2), 3)
+    calls = []
+
+    def small_table(m):
+        calls.append(m)
+        a = atlas.compute(m, grid, roots=False)
+        return inverse.GuessTable(m, grid, a.status, {"h": a.table["h"], "nubar": a.table["nubar"]})
+    monkeypatch.setattr(inverse, "_atlas_table", small_table)
+    for _ in range(2):
+        inverse.guess_table.cache_clear()
+        table = inverse.guess_table(material)
+    inverse.guess_table.cache_clear()
+    assert len(calls) == 1 and len(list(tmp_path.glob("guess-*.npz"))) == 1
+    assert table.grid == grid and (table.status == 0).any()

@@ -42,6 +42,7 @@ def test_h_and_nubar_definitions():
         b.thickness(1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("h, nubar, guess", [(12.8, 0.13, (21.2, 0.06)), (10.0, 0.13, (20.5, 0.1)),
                                               (8.0, 0.23, (20.5, 0.1))])
 def test_inverse_map_round_trip(h, nubar, guess):
@@ -51,6 +52,7 @@ def test_inverse_map_round_trip(h, nubar, guess):
     assert math.isclose(again.h, h, rel_tol=1e-8) and math.isclose(again.nubar, nubar, rel_tol=1e-8)
 
 
+@pytest.mark.slow
 def test_a_neighbours_slip_velocity_does_not_hide_the_flow():
     """phi 0.35, 28 deg: the flow at nu0(0) = 0.59 has u_s = 0.1007; its neighbour at 0.5425 has 0.2708. Above
     the root the shots reach packing, so a scan started from the neighbour's u_s runs away from the root; the
