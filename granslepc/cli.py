@@ -18,20 +18,51 @@ PETSC_PREFIXES = ("-eps_", "-st_", "-pc_", "-ksp_", "-mat_", "-log", "-options_"
 DEMO = {"e": 0.6, "phi": 0.05, "h": 12.8, "nubar": 0.13, "k": 0.2, "guess": (21.27, 0.0615)}
 
 
+def _is_number(text: str) -> bool:
+    try:
+        complex(text.replace("i", "j"))
+    except ValueError:
+        return False
+    return True
+
+
 def _split_petsc(argv):
-    """(granslepc arguments, PETSc options with their values)."""
+    """(granslepc arguments, PETSc options with their values); a value may be negative or complex."""
     ours, petsc = [], []
     i = 0
     while i < len(argv):
         if argv[i].startswith(PETSC_PREFIXES):
             petsc.append(argv[i])
-            if i + 1 < len(argv) and not argv[i + 1].startswith("-"):
+            if i + 1 < len(argv) and (not argv[i + 1].startswith("-") or _is_number(argv[i + 1])):
                 i += 1
                 petsc.append(argv[i])
         else:
             ours.append(argv[i])
         i += 1
     return ours, petsc
+
+
+def _pop_option(petsc_argv: list, name: str):
+    """Remove `name` and its value from the PETSc options; return the value (None where absent)."""
+    if name not in petsc_argv:
+        return None
+    i = petsc_argv.index(name)
+    value = petsc_argv[i + 1] if i + 1 < len(petsc_argv) and _is_number(petsc_argv[i + 1]) else None
+    if value is None:
+        raise ValueError(f"{name} needs a number, e.g. {name} -0.03+0.06i")
+    del petsc_argv[i:i + 2]
+    return value
+
+
+def parse_sigma(text) -> complex:
+    """A complex eigenvalue from '0.1', '-0.03+0.06i' or '-0.03+0.06j'; finite."""
+    try:
+        value = complex(str(text).replace("i", "j").replace(" ", ""))
+    except ValueError:
+        raise ValueError(f"an eigenvalue must be a number like -0.03+0.06i, got {text!r}") from None
+    if not (math.isfinite(value.real) and math.isfinite(value.imag)):
+        raise ValueError(f"an eigenvalue must be finite, got {text!r}")
+    return value
 
 
 def _material_only(p):
@@ -79,16 +110,29 @@ def _atlas_args(p):
 
 
 def _spectrum_args(p):
+    from .spectrum import N_MAX, SCOUT_N, SIGMA_TOL
     g = p.add_argument_group("stability problem and discretization")
-    g.add_argument("--k", type=float, required=p.prog.endswith("spectrum"), help="transverse wavenumber k > 0")
-    g.add_argument("--nev", type=int, default=4, help="eigenvalues requested from SLEPc (default 4)")
-    g.add_argument("--target", type=float, default=0.5, help="shift: eigenvalues with real part nearest (0.5)")
-    g.add_argument("--n", type=int, default=400, help="grid points (default 400; the check uses 0.75 n)")
-    g.add_argument("--method", default="fd", help="fd (sparse FD + SLEPc) | cheb (dense Chebyshev + QZ)")
+    g.add_argument("--k", type=float, required=p.prog.endswith("spectrum"),
+                   help="transverse wavenumber k > 0, in 1/d")
+    g.add_argument("--nev", type=int, default=4, help="rightmost isolated modes wanted (default 4; -eps_nev too)")
+    g.add_argument("--target", help="complex sigma (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
+                                    "the rightmost (-eps_target too, negative and complex values included)")
+    g.add_argument("--near", nargs="+", metavar="SIGMA",
+                   help="refine these approximate eigenvalues instead of scouting (continuation)")
+    g.add_argument("--n", type=int, default=400, help="first resolution, grid points (default 400)")
+    g.add_argument("--sigma-tol", type=float, default=SIGMA_TOL,
+                   help=f"target on |sigma(n) - sigma(n/1.5)| / |sigma| (default {SIGMA_TOL:g}); n grows by 1.5 "
+                        "until every reported mode meets it")
+    g.add_argument("--n-max", type=int, help=f"bound of the resolution (default max({N_MAX}, n))")
+    g.add_argument("--scout-n", type=int, default=SCOUT_N,
+                   help=f"points of the dense scout that locates the candidates (default {SCOUT_N})")
+    g.add_argument("--method", default="fd", choices=("fd", "cheb"),
+                   help="fd: sparse FD + SLEPc (default); cheb: dense Chebyshev collocation (the paper's)")
     g.add_argument("--order", type=int, default=8, help="finite-difference order: 2, 4, 6, 8, 10 (default 8)")
-    g.add_argument("--z-max", type=float, help="domain height (default max(5 h, 15 / k))")
-    g.add_argument("--z-h", type=float, help="half the points lie below z_h (default h)")
-    g.add_argument("--farfield", default="exact", help="exact (decaying subspace) | paper (d/dz = -k)")
+    g.add_argument("--z-max", type=float, help="domain height in d (default max(5 h, 15 / k))")
+    g.add_argument("--z-h", type=float, help="half the points lie below z_h, in d (default h)")
+    g.add_argument("--farfield", default="exact", choices=("exact", "paper"),
+                   help="exact: decaying subspace (default); paper: d/dz = -k")
     p.add_argument("-o", "--output", help="HDF5 result file")
 
 
@@ -120,14 +164,15 @@ def _material(a):
 
 
 def _baseflow(a, material):
-    from . import baseflow, inverse
+    """The flow of --theta --nu-wall, or of --h --nubar by the inverse map (under MPI on rank 0, broadcast)."""
+    from . import baseflow, inverse, sweep
     by_angle = a.theta is not None or a.nu_wall is not None
     by_shape = a.h is not None or a.nubar is not None
     if by_angle == by_shape or (by_angle and None in (a.theta, a.nu_wall)) or (by_shape and None in (a.h, a.nubar)):
         raise ValueError("give either --theta and --nu-wall, or --h and --nubar")
     if by_angle:
         return baseflow.solve(material, a.theta, a.nu_wall)
-    return inverse.solve(material, a.h, a.nubar, tol=a.tol, guess=a.guess)
+    return sweep.on_root(lambda: inverse.solve(material, a.h, a.nubar, tol=a.tol, guess=a.guess), sweep.world())
 
 
 def cmd_info(a, petsc_argv):
@@ -161,29 +206,50 @@ def cmd_baseflow(a, petsc_argv):
     return 0
 
 
-def _check_spectrum_args(a):
+def _check_spectrum_args(a, petsc_argv):
     from .spectrum import check_resolution
+    target = _pop_option(petsc_argv, "-eps_target")
+    if target is not None:
+        a.target = target
+    nev = _pop_option(petsc_argv, "-eps_nev")
+    if nev is not None:
+        if not float(complex(nev).real).is_integer():
+            raise ValueError(f"-eps_nev must be an integer >= 1, got {nev!r}")
+        a.nev = int(complex(nev).real)
     if not (isinstance(a.k, float) and math.isfinite(a.k) and a.k > 0):
         raise ValueError(f"k must be > 0, got {a.k!r}")
     check_resolution(a.method, a.n, a.order)
     if a.nev < 1:
         raise ValueError(f"nev must be >= 1, got {a.nev}")
+    if not (math.isfinite(a.sigma_tol) and a.sigma_tol > 0):
+        raise ValueError(f"sigma-tol must be > 0, got {a.sigma_tol!r}")
+    if a.n_max is not None and a.n_max < a.n:
+        raise ValueError(f"n-max must be >= n = {a.n}, got {a.n_max}")
+    if a.scout_n < 40:
+        raise ValueError(f"scout-n must be >= 40, got {a.scout_n}")
+    a.target = None if a.target is None else parse_sigma(a.target)
+    a.near = None if a.near is None else [parse_sigma(s) for s in a.near]
+    if a.target is not None and a.near is not None:
+        raise ValueError("give --target or --near, not both")
     _check_output(a.output)
 
 
 def run_spectrum(a, petsc_argv, material=None, flow=None):
     from . import spectrum
     from .operator import StabilityProblem
-    _check_spectrum_args(a)
+    _check_spectrum_args(a, petsc_argv)
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     material = material or _material(a)
     flow = flow or _baseflow(a, material)
     real = PETSc.ScalarType().dtype.kind != "c"
     problem = StabilityProblem(flow, a.k, farfield=a.farfield, real=real)
-    result = spectrum.compute(problem, method=a.method, n=a.n, order=a.order, z_max=a.z_max, z_h=a.z_h,
-                              nev=a.nev, target=a.target, comm=PETSc.COMM_WORLD)
+    result = spectrum.compute(problem, nev=a.nev, n=a.n, method=a.method, order=a.order, z_max=a.z_max,
+                              z_h=a.z_h, sigma_tol=a.sigma_tol, n_max=a.n_max, near=a.near, target=a.target,
+                              comm=PETSc.COMM_WORLD, scout_n=a.scout_n)
+    result.info["petsc_options"] = PETSc.Options().getAll()
+    result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)
     rank = PETSc.COMM_WORLD.getRank()
-    params = {"k": a.k, "kx": 0.0, "farfield": a.farfield, "method": a.method, "n": a.n, "order": a.order}
+    params = {"k": a.k, "kx": 0.0, "farfield": a.farfield, "method": a.method, "n_first": a.n, "order": a.order}
     if a.output and rank == 0:
         from .results import write_spectrum
         write_spectrum(a.output, result, params)
@@ -191,21 +257,37 @@ def run_spectrum(a, petsc_argv, material=None, flow=None):
 
 
 def _report(flow, result, as_json):
-    eig = [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "physical": m.physical,
-            "residual": m.residual} for m in result.modes]
-    summary = {"baseflow": flow.summary(), "eigenvalues": eig, **{k: v for k, v in result.info.items()}}
+    eig = [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "physical": m.physical,
+            "residual": m.residual, "n": m.n} for m in result.modes]
+    summary = {"baseflow": flow.summary(), "eigenvalues": eig,
+               "rejected": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "n": m.n}
+                            for m in result.rejected], **result.info}
     if as_json:
-        print(json.dumps(summary))
+        print(json.dumps(summary, default=_json_number))
         return
     print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
                                     for k, v in flow.summary().items()))
     info = result.info
-    print(f"{info['solver']}: {info['converged']} converged of {info['requested']} requested "
-          f"(all converged: {info['all_converged']}); n = {info['n']} vs {info['n_coarse']}, z_max = {info['z_max']:.4g}")
-    print(f"{'Re sigma':>16s} {'Im sigma':>16s} {'error':>10s} {'residual':>10s}  kind")
+    lo, hi = info["continuum"]
+    print(f"continuous spectrum: [{lo:.6g}, {hi:.6g}] on the real axis (dilute far field), excluded")
+    print(f"{info['solver']}: {info['source']} gave {info['targets']} target(s); {info['converged']} converged of "
+          f"{info['requested']} requested (all converged: {info['all_converged']}, at most {info['iterations_max']} "
+          f"restart(s) of max_it {info.get('max_it', '-')}, ncv {info.get('ncv', '-')}, tol {info.get('tolerance', '-')})")
+    print(f"resolution: n = {info['n']} (levels {info['n_levels']}, bound {info['n_max']}), error vs n = "
+          f"{info['n_coarse']}, sigma_tol = {info['sigma_tol']:g}, z_max = {info['z_max']:.4g}")
+    if info.get("petsc_options_unused"):
+        print(f"WARNING: PETSc options that nothing used: {' '.join(info['petsc_options_unused'])}")
+    if not result.modes:
+        print(f"no isolated mode among the {info['targets']} candidate(s): the rightmost spectrum is the continuum")
+    print(f"{'Re sigma':>16s} {'Im sigma (+-)':>16s} {'error':>10s} {'residual':>10s}  kind")
     for m in result.modes:
-        kind = "physical" if m.physical else "spurious/unconverged"
-        print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {kind}")
+        print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {m.kind}")
+    counts = {kind: sum(m.kind == kind for m in result.rejected) for kind in ("spurious", "continuum")}
+    print(f"rejected on the way: {counts['spurious']} spurious, {counts['continuum']} continuum")
+
+
+def _json_number(value):
+    return None if isinstance(value, float) and not math.isfinite(value) else str(value)
 
 
 def cmd_spectrum(a, petsc_argv):
@@ -298,3 +380,11 @@ def main(argv=None) -> int:
     except (ValueError, NoSteadyFlow, petsc_env.PetscUnavailable) as exc:
         print(f"granslepc: error: {exc}", file=sys.stderr)
         return 2
+    except Exception as exc:
+        petsc = sys.modules.get("petsc4py.PETSc")
+        if petsc is not None and isinstance(exc, petsc.Error):
+            options = " ".join(petsc_argv) or "none"
+            print(f"granslepc: error: PETSc rejected the solver settings (PETSc options given: {options}): "
+                  f"{exc}", file=sys.stderr)
+            return 2
+        raise

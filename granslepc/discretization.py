@@ -1,5 +1,6 @@
 """Collocation of a system of second-order ODEs  L X'' + M X' + (N_A + sigma N_B) X = 0  on a mapped grid,
-with some equation rows at the two ends replaced by boundary conditions  Q X' + R X = 0.
+with some equation rows at the two ends replaced by boundary conditions  Q X' + R X = 0 (any objects with
+attributes end (0 or -1), equation (row index), Q and R (n_fields arrays), e.g. operator.BoundaryRow).
 
 Physics-free: it knows fields, nodes, coefficient arrays and boundary rows, nothing of granular flows.
 Unknowns are interleaved node by node (index = n_fields * node + field) so that each MPI rank owns a
@@ -12,21 +13,12 @@ import dataclasses
 
 import numpy as np
 import scipy.sparse as sps
+from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from . import chebyshev, finite_difference
 from .grid import MalikMap, chain_rule
 
 METHODS = ("fd", "cheb")
-
-
-@dataclasses.dataclass(frozen=True)
-class BoundaryRow:
-    """Replace equation `equation` at the first (end=0) or last (end=-1) node by Q.X' + R.X = 0."""
-
-    end: int
-    equation: int
-    Q: np.ndarray
-    R: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -64,30 +56,40 @@ def discretize(method: str, n: int, z_max: float, z_h: float, order: int = 8) ->
     return Discretization(method, order, grid, z, sps.csr_matrix(D1), sps.csr_matrix(D2))
 
 
-def assemble(disc: Discretization, coeffs: dict, rows: list[BoundaryRow], row_scale=None, col_scale=None):
-    """Sparse CSR (A, B) of the collocated problem; coeffs holds L, M, NA, NB of shape (n, f, f).
+def assemble(disc: Discretization, coeffs: dict, rows: list, row_scale=None, col_scale=None, nodes=None):
+    """Sparse CSR (A, B) of the collocated problem; coeffs holds L, M, NA, NB of shape (nodes, f, f).
 
-    Optional positive (n, f) arrays give the diagonal equivalence A -> S_r A S_c, B -> S_r B S_c (unknowns
-    x = S_c y): the eigenvalues are unchanged, the conditioning of the pencil is not.
+    Optional positive arrays give the diagonal equivalence A -> S_r A S_c, B -> S_r B S_c (unknowns x = S_c y;
+    row_scale (nodes, f), col_scale (n, f)): the eigenvalues are unchanged, the conditioning of the pencil is not.
+    nodes = (lo, hi): only the equation rows of nodes lo..hi-1 (coeffs and row_scale given there), as a
+    ((hi - lo) f, n f) matrix with global columns: what one MPI rank owns. Default: all nodes.
     """
     L, M, NA, NB = (coeffs[name] for name in ("L", "M", "NA", "NB"))
-    n, nf, _ = L.shape
+    n = disc.n
+    lo, hi = nodes or (0, n)
+    nf = L.shape[1]
+    if L.shape[0] != hi - lo:
+        raise ValueError(f"coefficients at {L.shape[0]} nodes for the node range {lo}..{hi}")
     dtype = np.result_type(L, M, NA, NB, *(r.Q for r in rows), *(r.R for r in rows))
-    pattern = (abs(disc.D1) + abs(disc.D2) + sps.identity(n, format="csr")).tocoo()
-    a, b = pattern.row, pattern.col
-    d1 = np.asarray(disc.D1[a, b]).ravel()
-    d2 = np.asarray(disc.D2[a, b]).ravel()
-    eye = (a == b).astype(float)
+    pattern = (abs(disc.D1[lo:hi]) + abs(disc.D2[lo:hi]) + sps.eye(hi - lo, n, k=lo, format="csr")).tocoo()
+    a, b = pattern.row, pattern.col          # local row node, global column node
+    d1 = np.asarray(disc.D1[a + lo, b]).ravel()
+    d2 = np.asarray(disc.D2[a + lo, b]).ravel()
+    eye = (a + lo == b).astype(float)
     # block (i, j) entry at (node a, node b): L_ij(a) D2[a,b] + M_ij(a) D1[a,b] + NA_ij(a) delta_ab
     vals = L[a] * d2[:, None, None] + M[a] * d1[:, None, None] + NA[a] * eye[:, None, None]
     fi = np.arange(nf)
     r = (nf * a[:, None, None] + fi[None, :, None]) + 0 * fi[None, None, :]
     c = (nf * b[:, None, None] + fi[None, None, :]) + 0 * fi[None, :, None]
-    replaced = np.zeros(n * nf, dtype=bool)
+    replaced = np.zeros((hi - lo) * nf, dtype=bool)
     bc_r, bc_c, bc_v = [], [], []
+    ends = []
     for row in rows:
         node = 0 if row.end == 0 else n - 1
-        target = nf * node + row.equation
+        if not lo <= node < hi:
+            continue
+        ends.append(node - lo)
+        target = nf * (node - lo) + row.equation
         replaced[target] = True
         cols = disc.D1[node].indices
         w = disc.D1[node].data
@@ -95,23 +97,43 @@ def assemble(disc: Discretization, coeffs: dict, rows: list[BoundaryRow], row_sc
         bc_c.append(np.concatenate([(nf * cols[:, None] + fi[None, :]).ravel(), nf * node + fi]))
         bc_v.append(np.concatenate([(w[:, None] * row.Q[None, :]).ravel(), row.R]))
     keep = ~replaced[r]
+    shape = ((hi - lo) * nf, n * nf)
     A = _csr(np.concatenate([r[keep], *bc_r]), np.concatenate([c[keep], *bc_c]),
-             np.concatenate([vals[keep].astype(dtype), *(v.astype(dtype) for v in bc_v)]), n * nf)
-    nodes = np.arange(n)
-    rb = (nf * nodes[:, None, None] + fi[None, :, None]) + 0 * fi[None, None, :]
-    cb = (nf * nodes[:, None, None] + fi[None, None, :]) + 0 * fi[None, :, None]
+             np.concatenate([vals[keep].astype(dtype), *(v.astype(dtype) for v in bc_v)]), shape)
+    local = np.arange(hi - lo)
+    rb = (nf * local[:, None, None] + fi[None, :, None]) + 0 * fi[None, None, :]
+    cb = (nf * (local + lo)[:, None, None] + fi[None, None, :]) + 0 * fi[None, :, None]
     keep_b = ~replaced[rb]
-    B = _csr(rb[keep_b], cb[keep_b], -NB[keep_b].astype(dtype), n * nf)
+    B = _csr(rb[keep_b], cb[keep_b], -NB[keep_b].astype(dtype), shape)
     if row_scale is not None:
         Sr = sps.diags(np.where(replaced, 1.0, np.ravel(row_scale)))
         Sc = sps.diags(np.ravel(col_scale))
         A, B = (sps.csr_matrix(Sr @ m @ Sc) for m in (A, B))
-    return A, B
+    perm = _nonzero_diagonal(abs(A) + abs(B), nf, lo, sorted(set(ends)))
+    return A[perm], B[perm]
 
 
-def _csr(rows, cols, vals, size):
+def _nonzero_diagonal(pattern, nf: int, lo: int, nodes) -> np.ndarray:
+    """A row permutation within each of `nodes` (the ends, where boundary conditions replaced rows: w = 0 in
+    the mass row has no diagonal entry) that gives every row of A - s B (`pattern`: |A| + |B|) a structurally
+    non-zero diagonal entry, so that LU without row pivoting (SuperLU_dist's static pivoting) applies. The
+    eigenvalues are unchanged. `nodes` are local (rows of `pattern`), lo the first node's global index."""
+    perm = np.arange(pattern.shape[0])
+    for node in nodes:
+        idx = nf * node + np.arange(nf)
+        block = sps.csr_matrix(pattern[idx][:, idx + nf * lo] != 0)
+        if block.diagonal().all():
+            continue
+        match = maximum_bipartite_matching(block, perm_type="row")  # column j -> a row with an entry there
+        if (match < 0).any():
+            raise ValueError(f"the boundary conditions at node {node + lo} leave an unknown without an equation")
+        perm[idx] = idx[match]
+    return perm
+
+
+def _csr(rows, cols, vals, shape):
     nz = vals != 0
-    m = sps.csr_matrix((vals[nz], (rows[nz], cols[nz])), shape=(size, size))
+    m = sps.csr_matrix((vals[nz], (rows[nz], cols[nz])), shape=shape)
     m.sum_duplicates()
     m.sort_indices()
     return m

@@ -23,12 +23,22 @@ import scipy.linalg
 from . import linearization as lin
 from . import model
 from .baseflow import BaseFlow
-from .discretization import BoundaryRow
 
 FARFIELDS = ("exact", "paper")
+CONTINUUM_SAMPLES = 4000  # heights at which the continuous spectrum sigma_loc(z) is sampled
 NU, U, V, W, T = range(5)
 WALL_REPLACES = (NU, U, V, T)  # rows replaced by governing.WALL_CONDITIONS, in that order
 FAR_BLOCKS = ((U,), (V, W), (T,))  # decoupled far-field blocks
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundaryRow:
+    """Replace equation `equation` at the first (end=0) or last (end=-1) node by Q.X' + R.X = 0."""
+
+    end: int
+    equation: int
+    Q: np.ndarray
+    R: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -118,3 +128,28 @@ class StabilityProblem:
 
     def boundary_rows(self) -> list[BoundaryRow]:
         return self.wall_rows() + self.far_rows()
+
+    def continuum(self, z):
+        """The continuous spectrum sigma_loc(z) at heights z.
+
+        No row holds d2 nu^/dz2 (L[:, :, NU] = 0): the density perturbation is one derivative rougher than the
+        velocities and temperature. For a perturbation localised at z with large wavenumber l, the velocity
+        and temperature rows balance L_vv l^2 X_v ~ i l M_v,nu nu^ (X_v = O(1/l)), and the mass row leaves
+        (NA + sigma NB)_nu,nu - M_nu,v L_vv^-1 M_v,nu = 0: one eigenvalue for each height, a continuum.
+        For the transverse modes it is real: sigma_loc = -nu0 P_nu / (xi + 4/3 eta) (pressure P_nu = f1' T0,
+        bulk and shear viscosities xi, eta), which vanishes where nu0 -> 0 (the accumulation at 0).
+        """
+        c = self.coefficients(np.asarray(z, dtype=float))
+        vel = slice(1, 5)
+        coupling = np.linalg.solve(c["L"][:, vel, vel], c["M"][:, vel, NU][..., None])[..., 0]
+        reduced = c["NA"][:, NU, NU] - np.einsum("ni,ni->n", c["M"][:, NU, vel], coupling)
+        return -reduced / c["NB"][:, NU, NU]
+
+    def continuum_segment(self, z_max: float) -> tuple[complex, complex]:
+        """(sigma_c, 0): the ends of the real segment {sigma_loc(z), 0 <= z <= z_max} (for kx = 0), sampled
+        densely where the density varies (up to the base flow's far-field cut) and including z_max."""
+        flow = self.baseflow
+        z = np.unique(np.concatenate([np.linspace(0.0, min(flow.z_cut, z_max), CONTINUUM_SAMPLES),
+                                      np.geomspace(1e-3, z_max, CONTINUUM_SAMPLES // 4)]))
+        values = self.continuum(z)
+        return complex(values.real.min()), complex(max(values.real.max(), 0.0))

@@ -127,6 +127,25 @@ def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
     return PETSc, SLEPc
 
 
+def unused_options(PETSc) -> list[str]:
+    """Options of PETSc's database that nothing has used so far (PetscOptionsLeftGet, as -options_left reports
+    at exit), as '-name value' strings; [] where the C function cannot be reached."""
+    import ctypes
+    try:
+        lib = ctypes.CDLL(PETSc.__file__)
+        get, restore = lib.PetscOptionsLeftGet, lib.PetscOptionsLeftRestore
+    except (OSError, AttributeError):
+        return []
+    integer = ctypes.c_int64 if PETSc.IntType().itemsize == 8 else ctypes.c_int32
+    count, names, values = integer(), ctypes.POINTER(ctypes.c_char_p)(), ctypes.POINTER(ctypes.c_char_p)()
+    args = (None, ctypes.byref(count), ctypes.byref(names), ctypes.byref(values))
+    if get(*args) != 0:
+        return []
+    left = [f"-{names[i].decode()}" + (f" {values[i].decode()}" if values[i] else "") for i in range(count.value)]
+    restore(*args)
+    return left
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] != ["record"]:

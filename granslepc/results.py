@@ -51,25 +51,51 @@ class _atomic:
 
 
 def write_spectrum(path: str, spectrum, params: dict) -> None:
-    """Eigenvalues, eigenfunctions, base-flow profiles on the grid, parameters and provenance."""
+    """Modes (eigenvalue, error, kind, eigenfunctions), the rejected eigenvalues, the continuous spectrum, base-flow
+    profiles on the grid, parameters and provenance. z and mode are dimension scales."""
+    from .spectrum import FIELD_NAMES, KINDS
     flow = spectrum.problem.baseflow
     z = spectrum.disc.z
+    modes = spectrum.modes
     with _atomic(path) as fh:
         _attrs(fh, provenance({**params, **dataclasses.asdict(flow.material), **flow.summary(),
                                **{f"solver_{k}": v for k, v in spectrum.info.items()}}))
-        fh["z"] = z
-        modes = spectrum.modes
-        fh["eigenvalues"] = np.array([m.sigma for m in modes], dtype=complex)
-        fh["eigenvalue_error"] = np.array([m.error for m in modes])
-        fh["residual"] = np.array([m.residual for m in modes])
-        fh["physical"] = np.array([m.physical for m in modes], dtype=bool)
+        zs = fh.create_dataset("z", data=z)
+        zs.attrs.update({"units": "d (grain diameters)", "long_name": "height above the plane"})
+        zs.make_scale("z")
+        ms = fh.create_dataset("mode", data=np.arange(len(modes)))
+        ms.attrs["long_name"] = "mode index, rightmost first"
+        ms.make_scale("mode")
+        per_mode = {"eigenvalues": (np.array([m.sigma for m in modes], dtype=complex), "sigma, Im >= 0 (its "
+                                    "conjugate is the mirror mode)", "sqrt(g/d)"),
+                    "eigenvalue_error": (np.array([m.error for m in modes]), "|sigma(n) - sigma(n/1.5)|", "sqrt(g/d)"),
+                    "residual": (np.array([m.residual for m in modes]), "relative residual", "1"),
+                    "kind": (np.array([KINDS.index(m.kind) for m in modes], dtype=np.int8), "mode kind", "1"),
+                    "physical": (np.array([m.physical for m in modes], dtype=bool), "kind == physical", "1")}
+        for name, (data, long_name, units) in per_mode.items():
+            ds = fh.create_dataset(name, data=data)
+            ds.attrs.update({"long_name": long_name, "units": units})
+            ds.dims[0].attach_scale(ms)
+        fh["kind"].attrs.update({"flag_values": np.arange(len(KINDS), dtype=np.int8), "flag_meanings": " ".join(KINDS)})
         ef = fh.create_group("eigenfunctions")
-        for i, name in enumerate(("nu", "u", "v", "w", "T")):
-            ef[name] = np.array([m.fields[i] for m in modes], dtype=complex).reshape(len(modes), z.size)
+        for i, name in enumerate(FIELD_NAMES):
+            ds = ef.create_dataset(name, data=np.array([m.fields[i] for m in modes], dtype=complex).reshape(len(modes), z.size))
+            ds.attrs.update({"long_name": f"{name}^(z), normalised to max |velocity| = 1", "units": "1"})
+            ds.dims[0].attach_scale(ms)
+            ds.dims[1].attach_scale(zs)
+        rejected = fh.create_group("rejected")
+        rejected["sigma"] = np.array([m.sigma for m in spectrum.rejected], dtype=complex)
+        rejected["error"] = np.array([m.error for m in spectrum.rejected])
+        rejected["kind"] = np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8)
+        rejected["kind"].attrs.update({"flag_values": np.arange(len(KINDS), dtype=np.int8),
+                                       "flag_meanings": " ".join(KINDS)})
+        rejected["n"] = np.array([m.n for m in spectrum.rejected], dtype=np.int64)
+        fh.attrs["continuum_segment"] = np.array([c.real for c in spectrum.continuum])
         base = fh.create_group("baseflow")
         for key, value in flow.profiles(z).items():
             if key != "z":
                 base[key] = value
+                base[key].dims[0].attach_scale(zs)
 
 
 def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:

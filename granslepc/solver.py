@@ -1,8 +1,14 @@
-"""Eigen-solvers for A x = sigma B x (B singular): SLEPc Krylov-Schur with shift-and-invert on distributed
-PETSc AIJ matrices, and the dense scipy QZ reference.
+"""Eigen-solvers for A x = sigma B x (B singular), two entry points as in Dedalus:
 
-PETSc/SLEPc and MPI live here (and in the sweep layer) only. Options on the command line (-eps_*, -st_*,
--pc_*, -ksp_*, -mat_mumps_*) reach the solver through PETSc's options database (EPS.setFromOptions).
+* :func:`solve_dense`: every finite eigenvalue by the QZ algorithm (scipy), optionally with eigenvectors,
+  or the `nev` nearest a point by dense shift-and-invert. Serial, for small problems and references.
+* :func:`solve_sparse`: the `nev` eigenpairs nearest a (complex) target by SLEPc Krylov-Schur with
+  shift-and-invert on distributed PETSc AIJ matrices and an LU factorisation (MUMPS, SuperLU_dist).
+  A real PETSc build takes complex targets through the real equivalent form of the shifted pencil
+  (:func:`real_equivalent`), so both builds aim anywhere in the complex plane.
+
+PETSc/SLEPc and MPI live here (and in the sweep layer) only. Options of PETSc's database (-eps_*, -st_*,
+-pc_*, -ksp_*, -mat_*) override these settings (EPS.setFromOptions); the report gives what SLEPc used.
 """
 from __future__ import annotations
 
@@ -16,12 +22,13 @@ import scipy.sparse.linalg as spla
 from . import petsc_env
 
 DIRECT_SOLVERS = ("mumps", "superlu_dist")
+MAX_ABS = 1e6   # eigenvalues beyond this modulus are the infinite ones of the singular B
 
 
 @dataclasses.dataclass
 class Eigenpairs:
     """Eigenvalues (complex), eigenvectors (columns, complex, global), relative residuals and the solver's
-    report (converged count, requested count, whether all requested converged)."""
+    report (what it was asked, what it used, what converged)."""
 
     values: np.ndarray
     vectors: np.ndarray
@@ -29,15 +36,17 @@ class Eigenpairs:
     info: dict
 
 
-def dense_eigenpairs(A, B, max_abs: float = 1e6, near: complex | None = None, nev: int = 6) -> Eigenpairs:
-    """All finite eigenpairs by the QZ algorithm (infinite eigenvalues of the singular B removed), or, with
-    `near`, the `nev` eigenpairs nearest that point by shift-and-invert Arnoldi on the dense LU of A - near B
-    (the infinite eigenvalues of B map to 0 there and never come first)."""
+def solve_dense(A, B, near: complex | None = None, nev: int = 6, vectors: bool = True) -> Eigenpairs:
+    """All finite eigenpairs by QZ (infinite eigenvalues of the singular B removed), or, with `near`, the `nev`
+    nearest that point by shift-and-invert Arnoldi on the dense LU of A - near B."""
     A = A.toarray() if sps.issparse(A) else np.asarray(A)
     B = B.toarray() if sps.issparse(B) else np.asarray(B)
     if near is None:
-        w, V = scipy.linalg.eig(A, B)
-        solver = "scipy.linalg.eig"
+        if vectors:
+            w, V = scipy.linalg.eig(A, B)
+        else:
+            w, V = scipy.linalg.eigvals(A, B), np.zeros((A.shape[0], 0))
+        solver = "scipy QZ"
     else:
         lu = scipy.linalg.lu_factor(A.astype(complex) - near * B)
         op = spla.LinearOperator(A.shape, matvec=lambda x: scipy.linalg.lu_solve(lu, B @ x), dtype=complex)
@@ -46,11 +55,15 @@ def dense_eigenpairs(A, B, max_abs: float = 1e6, near: complex | None = None, ne
         except spla.ArpackNoConvergence as exc:  # the converged ones are kept, the count is reported
             mu, V = exc.eigenvalues, exc.eigenvectors
         w = near + 1.0 / mu
-        solver = f"ARPACK shift-and-invert near {near:.6g}"
-    keep = np.isfinite(w) & (np.abs(w) < max_abs)
-    w, V = w[keep], V[:, keep]
-    res = np.linalg.norm(A @ V - (B @ V) * w, axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
-    res /= max(np.linalg.norm(A, 1), 1.0)
+        solver = f"ARPACK dense shift-and-invert near {complex(near):.6g}"
+    keep = np.isfinite(w) & (np.abs(w) < MAX_ABS)
+    w = w[keep]
+    if V.shape[1]:
+        V = V[:, keep]
+        res = np.linalg.norm(A @ V - (B @ V) * w, axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
+        res /= max(np.linalg.norm(A, 1), 1.0)
+    else:
+        res = np.full(w.size, np.nan)
     requested = w.size if near is None else nev
     return Eigenpairs(w, V, res, {"solver": solver, "converged": int(w.size), "requested": int(requested),
                                   "all_converged": bool(w.size >= requested)})
@@ -64,45 +77,86 @@ def node_partition(n_nodes: int, n_fields: int, size: int, rank: int) -> tuple[i
     return n_fields * first, n_fields * (first + count)
 
 
+def real_equivalent(A, B, shift: complex, n_fields: int):
+    """(M, D): the real pencil equivalent to (A - shift B, B) for real A, B; unknowns interleaved node by node
+    as [Re x (n_fields), Im x (n_fields)], so a rank still owns whole nodes (2 n_fields unknowns a node).
+    A and B may hold only some nodes' rows (rows of whole nodes, global columns): M and D then hold those
+    nodes' rows of the equivalent pencil.
+
+    M = [[A - a B, b B], [-b B, A - a B]], D = diag(B, B) with shift = a + i b. An eigenpair (theta, [p; q]) of
+    (M, D) gives x = p + i q with (A - shift B) x = theta B x, so sigma = shift + theta; the images conj(theta)
+    have p + i q = 0 and are recognised by that.
+    """
+    a, b = shift.real, shift.imag
+    A, B = A.real.tocsr(), B.real.tocsr()
+    shifted = A - a * B
+    M = sps.vstack([sps.hstack([shifted, b * B]), sps.hstack([-b * B, shifted])], format="csr")
+    D = sps.vstack([sps.hstack([B, 0 * B]), sps.hstack([0 * B, B])], format="csr")
+    rows, cols = _interleaving(A.shape[0], n_fields), _interleaving(A.shape[1], n_fields)
+    return M[rows][:, cols].tocsr(), D[rows][:, cols].tocsr()
+
+
+def _interleaving(size: int, n_fields: int) -> np.ndarray:
+    """Block index [Re part (size), Im part (size)] of each interleaved position."""
+    node, field = np.divmod(np.arange(size), n_fields)
+    return np.argsort(np.concatenate([2 * n_fields * node + field, 2 * n_fields * node + n_fields + field]))
+
+
+def _from_real_equivalent(vector: np.ndarray, n_fields: int) -> np.ndarray:
+    w = vector.reshape(-1, 2 * n_fields)
+    return (w[:, :n_fields] + 1j * w[:, n_fields:]).ravel()
+
+
 def _petsc_matrix(PETSc, M: sps.csr_matrix, comm, rows: tuple[int, int]):
+    """The AIJ matrix of which this rank owns rows [start, end); M holds either all rows or just those."""
     start, end = rows
-    local = M[start:end]
+    local = M if M.shape[0] == end - start < M.shape[1] else M[start:end]
     local.sort_indices()
-    mat = PETSc.Mat().createAIJ(size=((end - start, M.shape[0]), (end - start, M.shape[1])),
+    mat = PETSc.Mat().createAIJ(size=((end - start, M.shape[1]), (end - start, M.shape[1])),
                                 csr=(local.indptr.astype(PETSc.IntType), local.indices.astype(PETSc.IntType),
                                      local.data.astype(PETSc.ScalarType)), comm=comm)
     mat.assemble()
     return mat
 
 
-def slepc_eigenpairs(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, nev: int = 4, target: float = 0.5,
-                     tol: float = 1e-12, direct_solver: str = "mumps", comm=None, scalar: str | None = None,
-                     ncv: int | None = None, max_it: int = 100, which: str = "TARGET_REAL") -> Eigenpairs:
-    """The `nev` eigenpairs whose real part is nearest `target` (shift-and-invert Krylov-Schur), gathered on
-    every rank. With a target right of the spectrum this asks for the rightmost eigenvalues: the crowd of
-    nearly real eigenvalues near 0 (see operator.scaling) would win a nearest-in-modulus selection against
-    propagating modes with Re sigma ~ 0.
+def solve_sparse(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, target: complex, nev: int = 1,
+                 tol: float = 1e-12, direct_solver: str = "mumps", comm=None, scalar: str | None = None,
+                 ncv: int | None = None, max_it: int = 100) -> Eigenpairs:
+    """The `nev` eigenpairs nearest `target` (in modulus) by SLEPc Krylov-Schur with shift-and-invert, gathered
+    on every rank. A and B hold all rows, or (distributed assembly) only this rank's rows of
+    node_partition(n_nodes, n_fields, size, rank); each rank inserts just those into the PETSc AIJ matrices.
 
-    Each rank inserts only its own rows (whole nodes) of the CSR matrices into the PETSc AIJ matrices.
+    A complex target in a real PETSc build is solved in the real equivalent form (twice the unknowns);
+    options in PETSc's database (-eps_*, -st_*, -pc_*, -mat_*) override every setting made here.
     """
     if direct_solver not in DIRECT_SOLVERS:
         raise ValueError(f"direct solver must be one of {DIRECT_SOLVERS}, got {direct_solver!r}")
     PETSc, SLEPc = petsc_env.import_petsc(scalar)
     comm = comm or PETSc.COMM_WORLD
     is_real = np.dtype(PETSc.ScalarType).kind != "c"
+    target = complex(target)
     if is_real and (np.iscomplexobj(A) and np.any(A.data.imag) or np.iscomplexobj(B) and np.any(B.data.imag)):
-        raise ValueError("a complex operator cannot be solved with a real PETSc build")
-    rows = node_partition(A.shape[0] // n_fields, n_fields, comm.getSize(), comm.getRank())
-    if is_real:
-        A, B = A.real, B.real
+        raise ValueError("a complex operator cannot be solved with a real PETSc build: use the complex build")
+    equivalent = is_real and target.imag != 0.0
+    if equivalent:
+        A, B = real_equivalent(A.tocsr(), B.tocsr(), target, n_fields)
+        fields, shift = 2 * n_fields, 0.0
+        nev_eps = 2 * nev        # each eigenvalue comes with its conjugate image
+    else:
+        if is_real:
+            A, B = A.real, B.real
+        fields, shift, nev_eps = n_fields, (target.real if is_real else target), nev
+    rows = node_partition(A.shape[1] // fields, fields, comm.getSize(), comm.getRank())
+    if A.shape[0] not in (A.shape[1], rows[1] - rows[0]):
+        raise ValueError(f"A holds {A.shape[0]} rows: neither all {A.shape[1]} nor this rank's {rows}")
     Ap, Bp = _petsc_matrix(PETSc, A.tocsr(), comm, rows), _petsc_matrix(PETSc, B.tocsr(), comm, rows)
     eps = SLEPc.EPS().create(comm)
     eps.setOperators(Ap, Bp)
     eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
     eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
-    eps.setDimensions(nev, ncv or max(2 * nev + 20, 40))
-    eps.setTarget(target)
-    eps.setWhichEigenpairs(getattr(SLEPc.EPS.Which, which))
+    eps.setDimensions(nev_eps, ncv or max(2 * nev_eps + 10, 20))
+    eps.setTarget(shift)
+    eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
     eps.setTolerances(tol, max_it)
     st = eps.getST()
     st.setType(SLEPc.ST.Type.SINVERT)
@@ -118,20 +172,33 @@ def slepc_eigenpairs(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, nev: i
     scatter, full = PETSc.Scatter.toAll(vr)
     values, vectors, residuals = [], [], []
     for i in range(nconv):
-        value = eps.getEigenpair(i, vr, vi)
-        residuals.append(eps.computeError(i, SLEPc.EPS.ErrorType.RELATIVE))
+        value = complex(eps.getEigenpair(i, vr, vi))
+        residual = eps.computeError(i, SLEPc.EPS.ErrorType.RELATIVE)
         scatter.scatter(vr, full, PETSc.InsertMode.INSERT, PETSc.ScatterMode.FORWARD)
         vec = full.getArray().copy().astype(complex)
         if is_real and value.imag != 0:
             scatter.scatter(vi, full, PETSc.InsertMode.INSERT, PETSc.ScatterMode.FORWARD)
             vec = vec + 1j * full.getArray()
-        values.append(complex(value))
+        if equivalent:
+            x = _from_real_equivalent(vec, n_fields)
+            if np.linalg.norm(x) < 0.1 * np.linalg.norm(vec):  # ~sqrt(2) for an eigenvector, ~0 for an image
+                continue   # the conjugate image of another eigenvalue
+            value, vec = target + value, x
+        values.append(value)
         vectors.append(vec)
-    info = {"solver": f"SLEPc {eps.getType()} + {st.getType()} ({pc.getFactorSolverType()})",
-            "converged": int(nconv), "requested": int(nev), "all_converged": bool(nconv >= nev),
-            "iterations": int(eps.getIterationNumber()), "target": float(np.real(eps.getTarget())),
-            "tolerance": float(eps.getTolerances()[0]), "ranks": int(comm.getSize())}
+        residuals.append(residual)
+    used_nev, used_ncv, used_mpd = eps.getDimensions()
+    used_tol, used_max_it = eps.getTolerances()
+    st, pc = eps.getST(), eps.getST().getKSP().getPC()
+    used_target = complex(eps.getTarget()) + (target if equivalent else 0)
+    wanted = used_nev // 2 if equivalent else used_nev
+    info = {"solver": f"SLEPc {eps.getType()} + {st.getType()} ({pc.getType()} {pc.getFactorSolverType()})",
+            "converged": len(values), "requested": int(wanted), "all_converged": bool(len(values) >= wanted),
+            "iterations": int(eps.getIterationNumber()), "max_it": int(used_max_it), "ncv": int(used_ncv),
+            "target": [used_target.real, used_target.imag], "tolerance": float(used_tol),
+            "real_equivalent_form": bool(equivalent), "ranks": int(comm.getSize())}
     for obj in (eps, Ap, Bp, vr, vi, full, scatter):
         obj.destroy()
-    vectors = np.array(vectors).T if vectors else np.zeros((A.shape[0], 0), complex)
+    size = A.shape[1] // (2 if equivalent else 1)
+    vectors = np.array(vectors).T if vectors else np.zeros((size, 0), complex)
     return Eigenpairs(np.array(values, dtype=complex), vectors, np.array(residuals), info)

@@ -1,15 +1,28 @@
-"""Spectrum of a stability problem with spurious modes rejected by comparing two resolutions (section 4.2).
+"""The rightmost isolated modes of a stability problem, each with its error and kind (paper section 4.2).
 
-The problem is discretized at n and at a coarser n_c = round(COARSE_RATIO n); an eigenvalue of the fine
-problem is physical when the coarse one has an eigenvalue within match_tol |sigma| + ABS_MATCH whose
-eigenfunction agrees (correlation >= EIGENFUNCTION_MATCH after interpolation). Its error estimate is
-|sigma_n - sigma_nc|. Spurious modes and the crowd of nearly real eigenvalues that images the continuous
-spectrum move with the grid and fail the test.
+The dilute far field gives a continuous spectrum: the real segment [sigma_c, 0] of
+:meth:`StabilityProblem.continuum`, imaged by any discretization as a crowd of nearly real eigenvalues that
+accumulates at 0. A shift-and-invert aimed at the real axis near 0 drowns in it, so :func:`compute`
+works in three steps:
+
+1. scout: every eigenvalue of a small dense discretization (FD of order SCOUT_ORDER at SCOUT_N points, QZ);
+   those off the continuum segment, rightmost first, are the candidates (or the caller's `near` points,
+   e.g. the previous solution of a sweep, or one explicit `target`);
+2. refine: SLEPc shift-and-invert at each candidate (a complex target: the isolated mode is nearer than any
+   point of the segment) at n and at n / GROWTH; error = |sigma(n) - sigma(n / GROWTH)|;
+3. resolve: while a kept mode's eigenfunction is consistent between the two resolutions (correlation >=
+   EIGENFUNCTION_MATCH) but its error is above sigma_tol |sigma|, n grows by GROWTH, up to n_max.
+
+Kinds: physical (error within target), unresolved (consistent eigenfunction, error above target at n_max),
+spurious (the two resolutions disagree), continuum (on the segment, or a motionless density perturbation).
+For kx = 0 the spectrum is symmetric under complex conjugation (the mirror y -> -y): each conjugate pair is
+reported once, with Im sigma >= 0.
+
+:func:`dense` is the other entry point: every eigenvalue of a dense discretization at two resolutions.
 """
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 
 import numpy as np
@@ -18,27 +31,45 @@ from scipy.interpolate import CubicSpline
 from . import discretization, solver
 from .operator import StabilityProblem, V
 
-COARSE_RATIO = 0.75
+GROWTH = 1.5              # resolution step, and n / n_coarse of the error estimate
+SIGMA_TOL = 1e-8          # default target on |sigma(n) - sigma(n / GROWTH)| / |sigma|
+N_MAX = 3200              # default bound of the resolution
 EIGENFUNCTION_MATCH = 0.99
 MOTION_FRACTION = 1e-6
-ABS_MATCH = 1e-10
+SCOUT_N, SCOUT_ORDER = 100, 6
+SCOUT_EXTRA = 6           # candidates beyond 2 nev
+CONVERGING = 0.5          # a mode whose error falls by less than this factor per step is not followed further
+SPARE = 2                 # modes followed through the resolutions beyond nev (one may turn out spurious)
+SAME = 1e-7               # two refined eigenvalues closer than SAME |sigma| are one mode
+BAND_TOL = 1e-6           # |Im sigma| and distance to the segment (relative to max(1, |sigma_c|)) of the continuum
+ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its error is not isolated from it
+OFFSET = 1e-4             # a refinement aims OFFSET |sigma| off the previous value (an LU at an eigenvalue is singular)
+KINDS = ("physical", "unresolved", "spurious", "continuum")
 FIELD_NAMES = ("nu", "u", "v", "w", "T")
+MIRROR = np.array([1.0, 1.0, -1.0, 1.0, 1.0])  # y -> -y: (sigma, X) -> (conj sigma, MIRROR conj X) for kx = 0
 
 
 @dataclasses.dataclass
 class Mode:
     sigma: complex
-    error: float          # |sigma(n) - sigma(n_coarse)|
+    error: float          # |sigma(n) - sigma(n / GROWTH)|
     residual: float       # relative residual of the fine eigenpair
-    physical: bool
-    fields: np.ndarray    # (5, n) complex: nu^, u^, v^, w^, T^ on the fine grid, max |velocity| = 1
+    kind: str             # one of KINDS
+    fields: np.ndarray | None  # (5, n) complex: nu^, u^, v^, w^, T^ on the grid, max |velocity| = 1
+    n: int = 0            # resolution it was computed at
+
+    @property
+    def physical(self) -> bool:
+        return self.kind == "physical"
 
 
 @dataclasses.dataclass
 class Spectrum:
     problem: StabilityProblem
     disc: discretization.Discretization
-    modes: list[Mode]
+    modes: list[Mode]        # physical and unresolved modes at the final resolution, rightmost first
+    rejected: list[Mode]     # spurious and continuum eigenvalues met on the way (no fields)
+    continuum: tuple         # (sigma_c, 0): the segment of the continuous spectrum
     info: dict
 
     @property
@@ -59,18 +90,60 @@ def check_resolution(method: str, n: int, order: int) -> None:
         raise ValueError(f"n must be an integer >= {minimum} for method {method!r}, got {n!r}")
 
 
-def _solve_one(problem, method, n, order, z_max, z_h, nev, target, near, scalar, comm):
-    disc = discretization.discretize(method, n, z_max, z_h, order)
-    row_scale, col_scale = problem.scaling(disc.z)
-    A, B = discretization.assemble(disc, problem.coefficients(disc.z), problem.boundary_rows(), row_scale,
-                                   col_scale)
-    if method == "cheb":
-        pairs = solver.dense_eigenpairs(A, B, near=near, nev=nev)
-    else:
-        pairs = solver.slepc_eigenpairs(A, B, 5, nev=nev, target=target, scalar=scalar, comm=comm)
-    fields = [_fields(problem, pairs.vectors[:, i], col_scale) for i in range(pairs.values.size)]
-    moving = [_moving(pairs.vectors[:, i]) for i in range(pairs.values.size)]
-    return disc, pairs, fields, moving
+@dataclasses.dataclass(frozen=True)
+class _Setup:
+    """What fixes a discretized problem apart from n."""
+
+    problem: StabilityProblem
+    method: str
+    order: int
+    z_max: float
+    z_h: float
+
+    def matrices(self, n: int, method: str | None = None, order: int | None = None, part=(0, 1)):
+        """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition."""
+        disc = discretization.discretize(method or self.method, n, self.z_max, self.z_h, order or self.order)
+        lo, hi = (i // 5 for i in solver.node_partition(n, 5, part[1], part[0]))
+        row_scale, col_scale = self.problem.scaling(disc.z)
+        A, B = discretization.assemble(disc, self.problem.coefficients(disc.z[lo:hi]), self.problem.boundary_rows(),
+                                       row_scale[lo:hi], col_scale, nodes=(lo, hi))
+        return disc, A, B, col_scale
+
+
+def distance_to_continuum(sigma: complex, segment) -> float:
+    lo, hi = segment[0].real, segment[1].real
+    return math.hypot(sigma.imag, max(lo - sigma.real, sigma.real - hi, 0.0))
+
+
+def in_continuum(sigma: complex, segment, error: float = 0.0) -> bool:
+    """On the segment (to BAND_TOL), or nearer to it than ISOLATION times the error of sigma."""
+    tol = BAND_TOL * max(1.0, abs(segment[0].real))
+    return distance_to_continuum(sigma, segment) <= max(tol, ISOLATION * error)
+
+
+def scout(setup: _Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER) -> list[complex]:
+    """Candidate eigenvalues: the `count` rightmost eigenvalues of a dense FD discretization (QZ at n, no
+    eigenvectors) that are off the continuum segment and not motionless (sigma = 0), one of each conjugate
+    pair (Im >= 0). On the stable side (Re < 0) a candidate must also be reproduced at n / GROWTH to better than
+    its distance to the segment: the crowd's images wander at this resolution, isolated modes do not.
+    Everything right of 0 is a candidate. Spurious candidates are sorted out by the refinement."""
+    values = []
+    for size in (n, _coarse(n)):
+        _, A, B, _ = setup.matrices(size, "fd", order)
+        values.append(np.array([complex(s.real, abs(s.imag)) for s in solver.solve_dense(A, B, vectors=False).values
+                                if abs(s) > 1e-8]))
+    candidates = []
+    for s in sorted(values[0], key=lambda s: -s.real):
+        if in_continuum(s, segment) or _known(s, candidates, 1e-6):
+            continue
+        if s.real < 0 and np.min(np.abs(values[1] - s)) > distance_to_continuum(s, segment):
+            continue
+        candidates.append(s)
+    return candidates[:count]
+
+
+def _known(sigma: complex, values, tol: float = SAME) -> bool:
+    return any(abs(sigma - s) <= tol * max(abs(s), 1e-3) for s in values)
 
 
 def _moving(vector) -> bool:
@@ -83,6 +156,11 @@ def _fields(problem, vector, col_scale):
     X = (vector.reshape(-1, 5) * col_scale).T.astype(complex)
     if problem.real:
         X[V] *= 1j  # v^ = i v~ in the real formulation
+    return _normalised(X)
+
+
+def _normalised(X):
+    """Divided by the velocity component of largest modulus."""
     velocity = X[1:4]
     i = np.unravel_index(np.argmax(np.abs(velocity)), velocity.shape)
     return X / velocity[i]
@@ -96,46 +174,178 @@ def _correlation(fine_z, fine, coarse_z, coarse):
     return abs(np.vdot(a, b)) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
 
 
-def ordered(modes: list[Mode]) -> list[Mode]:
-    """Physical modes first, then by decreasing Re sigma; the two members of a complex-conjugate pair (equal
-    Re sigma to rounding) adjacent, Im sigma > 0 first, so that the order does not depend on rounding."""
-    modes = sorted(modes, key=lambda m: (-m.physical, -m.sigma.real))
-    for i in range(len(modes) - 1):
-        a, b = modes[i], modes[i + 1]
-        pair = a.physical == b.physical and abs(a.sigma - b.sigma.conjugate()) <= 1e-8 * max(abs(a.sigma), 1.0)
-        if pair and a.sigma.imag < b.sigma.imag:
-            modes[i], modes[i + 1] = b, a
-    return modes
+@dataclasses.dataclass
+class _Level:
+    """Eigenpairs of one resolution, one per target (None where nothing converged)."""
+
+    disc: discretization.Discretization
+    sigma: list
+    fields: list
+    residual: list
+    moving: list
+    reports: list
 
 
-def compute(problem: StabilityProblem, method: str = "fd", n: int = 400, order: int = 8,
-            z_max: float | None = None, z_h: float | None = None, nev: int = 4, target: float = 0.5,
-            match_tol: float = 1e-4, near: complex | None = None, scalar: str | None = None,
-            comm=None) -> Spectrum:
-    """Eigenvalues, rightmost first, each with its two-resolution error and physical/spurious flag.
+def _solve_level(setup: _Setup, n: int, targets, per_target: int, options: dict) -> _Level:
+    comm = options.get("comm")
+    part = (comm.getRank(), comm.getSize()) if setup.method == "fd" and comm is not None else (0, 1)
+    disc, A, B, col_scale = setup.matrices(n, part=part)
+    level = _Level(disc, [], [], [], [], [])
+    for target in targets:
+        if setup.method == "fd":
+            pairs = solver.solve_sparse(A, B, 5, target=target, nev=per_target, **options)
+        else:
+            pairs = solver.solve_dense(A, B, near=target, nev=per_target)
+        level.reports.append(pairs.info)
+        order = np.argsort(np.abs(pairs.values - target))[:per_target]
+        for i in order:
+            sigma, fields = complex(pairs.values[i]), _fields(setup.problem, pairs.vectors[:, i], col_scale)
+            if sigma.imag < 0:  # one member of each conjugate pair (kx = 0): the mirror image, Im > 0
+                sigma, fields = sigma.conjugate(), _normalised(MIRROR[:, None] * fields.conj())
+            if _known(sigma, level.sigma):
+                continue
+            level.sigma.append(sigma)
+            level.fields.append(fields)
+            level.residual.append(float(pairs.residuals[i]))
+            level.moving.append(_moving(pairs.vectors[:, i]))
+    return level
 
-    fd: the `nev` eigenvalues whose real part is nearest `target` (SLEPc). cheb: all of them (QZ), or with
-    `near` the `nev` nearest that complex point (dense shift-and-invert, for large n).
+
+def _classify(fine: _Level, coarse: _Level, segment, sigma_tol):
+    """(kind, error) of each fine eigenpair against the coarse eigenpair nearest it."""
+    out = []
+    for i, sigma in enumerate(fine.sigma):
+        if not fine.moving[i] or in_continuum(sigma, segment):
+            out.append(("continuum", math.nan))
+            continue
+        if not coarse.sigma:
+            out.append(("spurious", math.inf))
+            continue
+        j = int(np.argmin(np.abs(np.array(coarse.sigma) - sigma)))
+        error = float(abs(coarse.sigma[j] - sigma))
+        if _correlation(fine.disc.z, fine.fields[i], coarse.disc.z, coarse.fields[j]) < EIGENFUNCTION_MATCH:
+            out.append(("spurious", error))
+        elif in_continuum(sigma, segment, error):   # consistent, but not isolated from the segment within its error
+            out.append(("continuum", error))
+        else:
+            out.append(("physical" if error <= sigma_tol * abs(sigma) + 1e-14 else "unresolved", error))
+    return out
+
+
+def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str = "fd", order: int = 8,
+            z_max: float | None = None, z_h: float | None = None, sigma_tol: float = SIGMA_TOL,
+            n_max: int | None = None, near=None, target: complex | None = None, scalar: str | None = None,
+            comm=None, direct_solver: str = "mumps", scout_n: int = SCOUT_N) -> Spectrum:
+    """The `nev` rightmost isolated modes (see the module docstring), whatever the sign of Re sigma.
+
+    near: points to refine instead of the scout's candidates (continuation); target: one point, the `nev`
+    eigenvalues nearest it (no scout); n: first resolution, raised by GROWTH up to n_max (default
+    max(N_MAX, n)) until every kept mode's error is below sigma_tol |sigma|.
     """
     check_resolution(method, n, order)
+    if not (isinstance(nev, (int, np.integer)) and nev >= 1):
+        raise ValueError(f"nev must be an integer >= 1, got {nev!r}")
+    if not (math.isfinite(sigma_tol) and sigma_tol > 0):
+        raise ValueError(f"sigma_tol must be > 0, got {sigma_tol!r}")
+    n_max = max(N_MAX, n) if n_max is None else n_max
+    if n_max < n:
+        raise ValueError(f"n_max must be >= n = {n}, got {n_max}")
     flow = problem.baseflow
     z_max = z_max or default_z_max(flow.h, problem.k)
     z_h = z_h or min(flow.h, z_max / 4)
-    n_coarse = int(round(COARSE_RATIO * n))
-    solve = functools.partial(_solve_one, problem, method, order=order, z_max=z_max, z_h=z_h, nev=nev,
-                              target=target, near=near, scalar=scalar, comm=comm)
-    disc, fine, fine_fields, moving = solve(n)
-    disc_c, coarse, coarse_fields, _ = solve(n_coarse)
-    modes = []
-    for i, sigma in enumerate(fine.values):
-        error, physical = math.inf, False
-        if coarse.values.size:
-            j = int(np.argmin(np.abs(coarse.values - sigma)))
-            error = float(abs(coarse.values[j] - sigma))
-            if moving[i] and error <= match_tol * abs(sigma) + ABS_MATCH:
-                physical = bool(_correlation(disc.z, fine_fields[i], disc_c.z, coarse_fields[j]) >= EIGENFUNCTION_MATCH)
-        modes.append(Mode(complex(sigma), error, float(fine.residuals[i]), physical, fine_fields[i]))
-    modes = ordered(modes)
-    info = {**fine.info, "n": n, "n_coarse": n_coarse, "method": method, "order": order if method == "fd" else -1,
-            "z_max": z_max, "z_h": z_h, "coarse_converged": coarse.info["converged"], "match_tol": match_tol}
-    return Spectrum(problem, disc, modes, info)
+    setup = _Setup(problem, method, order, z_max, z_h)
+    segment = problem.continuum_segment(z_max)
+    options = {"scalar": scalar, "comm": comm, "direct_solver": direct_solver}
+    if target is not None:
+        targets, per_target, source = [complex(target)], nev, "target"
+    elif near is not None:
+        targets, per_target, source = [complex(s) for s in np.atleast_1d(near)], 1, "near"
+    else:
+        targets, per_target, source = scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n), 1, "scout"
+    rejected = []
+    fine = _solve_level(setup, n, targets, per_target, options)
+    coarse = _solve_level(setup, _coarse(n), _offset(fine.sigma), 1, options)
+    levels, previous = [n], []
+    while True:
+        kinds = _classify(fine, coarse, segment, sigma_tol)
+        kept = sorted((i for i, (kind, _) in enumerate(kinds) if kind in ("physical", "unresolved")),
+                      key=lambda i: -fine.sigma[i].real)[:nev + SPARE]
+        pending = [i for i in kept[:nev] if kinds[i][0] == "unresolved"
+                   and _converging(fine.sigma[i], kinds[i][1], previous)]
+        previous = [(fine.sigma[i], kinds[i][1]) for i in kept]
+        if not pending or round(GROWTH * n) > n_max:
+            break
+        rejected += _rejected(fine, kinds, n)
+        n = int(round(GROWTH * n))
+        coarse = _subset(fine, kept)
+        fine = _solve_level(setup, n, _offset(coarse.sigma), 1, options)
+        levels.append(n)
+    modes = [_mode(fine, i, kinds[i], n) for i in kept][:nev]
+    rejected += _rejected(fine, kinds, n)
+    reports = fine.reports
+    info = {"solver": reports[0]["solver"] if reports else "none", "source": source, "targets": len(targets),
+            "requested": sum(r["requested"] for r in reports), "converged": sum(r["converged"] for r in reports),
+            "all_converged": all(r["all_converged"] for r in reports),
+            "iterations_max": max((r.get("iterations", 0) for r in reports), default=0),
+            "n": n, "n_coarse": int(coarse.disc.n), "n_levels": levels, "n_max": n_max, "sigma_tol": sigma_tol,
+            "method": method, "order": order if method == "fd" else -1, "z_max": z_max, "z_h": z_h,
+            "nev": nev, "continuum": [segment[0].real, segment[1].real],
+            "found": len(modes), "resolved": sum(m.physical for m in modes)}
+    for key in ("ncv", "max_it", "tolerance", "ranks", "real_equivalent_form"):
+        if reports and key in reports[0]:
+            info[key] = reports[0][key]
+    if target is not None and reports:
+        info["target"] = reports[0].get("target", [target.real, target.imag])
+    return Spectrum(problem, fine.disc, modes, rejected, segment, info)
+
+
+def _converging(sigma: complex, error: float, previous) -> bool:
+    """The error fell by CONVERGING since the previous resolution (or there is none): raising n pays."""
+    if not previous:
+        return True
+    before = min(previous, key=lambda p: abs(p[0] - sigma))[1]
+    return error <= CONVERGING * before
+
+
+def _offset(sigmas) -> list[complex]:
+    return [s + OFFSET * max(abs(s), 1e-2) * (1 + 1j) / math.sqrt(2) for s in sigmas]
+
+
+def _coarse(n: int) -> int:
+    return int(round(n / GROWTH))
+
+
+def _subset(level: _Level, keep) -> _Level:
+    return _Level(level.disc, *([getattr(level, name)[i] for i in keep]
+                                for name in ("sigma", "fields", "residual", "moving")), level.reports)
+
+
+def _rejected(level: _Level, kinds, n: int) -> list[Mode]:
+    return [_mode(level, i, kind, n, fields=False) for i, kind in enumerate(kinds)
+            if kind[0] in ("spurious", "continuum")]
+
+
+def _mode(level: _Level, i: int, kind_error, n: int, fields: bool = True) -> Mode:
+    kind, error = kind_error
+    return Mode(level.sigma[i], error, level.residual[i], kind, level.fields[i] if fields else None, n)
+
+
+def dense(problem: StabilityProblem, method: str = "cheb", n: int = 120, order: int = 8,
+          z_max: float | None = None, z_h: float | None = None, match: float = 0.1) -> list[Mode]:
+    """Every finite eigenvalue of a dense discretization at n (QZ), each compared with the nearest one at
+    n / GROWTH: kind physical where they agree to `match` |sigma| with a consistent eigenfunction (a loose
+    criterion: this entry point gives the picture of the whole spectrum, not converged digits), continuum on
+    the segment, spurious otherwise. Rightmost first."""
+    check_resolution(method, n, order)
+    flow = problem.baseflow
+    z_max = z_max or default_z_max(flow.h, problem.k)
+    setup = _Setup(problem, method, order, z_max, z_h or min(flow.h, z_max / 4))
+    segment = problem.continuum_segment(z_max)
+    levels = []
+    for size in (n, _coarse(n)):
+        disc, A, B, col_scale = setup.matrices(size)
+        pairs = solver.solve_dense(A, B)
+        levels.append(_Level(disc, list(pairs.values), [_fields(problem, v, col_scale) for v in pairs.vectors.T],
+                             list(pairs.residuals), [_moving(v) for v in pairs.vectors.T], [pairs.info]))
+    modes = [_mode(levels[0], i, kind, n) for i, kind in enumerate(_classify(levels[0], levels[1], segment, match))]
+    return sorted(modes, key=lambda m: -m.sigma.real)

@@ -40,6 +40,23 @@ def run(func, tasks: list, comm=None, label: str = "sweep", progress: bool = Tru
     return [done[i] for i in range(len(tasks))]
 
 
+def on_root(func, comm=None):
+    """func() computed on rank 0 only and broadcast (pickled) to every rank of `comm`; an exception raised on
+    rank 0 is raised on every rank. Serial without a communicator."""
+    if comm is None or comm.Get_size() == 1:
+        return func()
+    result, error = None, None
+    if comm.Get_rank() == 0:
+        try:
+            result = func()
+        except Exception as exc:  # re-raised on every rank below
+            error = exc
+    result, error = comm.bcast((result, error), root=0)
+    if error is not None:
+        raise error
+    return result
+
+
 def mapper(comm=None, progress: bool = True):
     """A map(func, tasks, label) over the ranks of `comm`, the form the atlas takes."""
     def map_tasks(func, tasks, label="sweep"):

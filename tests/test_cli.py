@@ -38,27 +38,50 @@ def test_spectrum_json_and_hdf5(tmp_path):
     import h5py
     out = tmp_path / "s.h5"
     r = run(["spectrum", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2", "--n", "200",
-             "--json", "-o", str(out), "-eps_tol", "1e-11"], tmp_path)
+             "--nev", "2", "--json", "-o", str(out), "-eps_tol", "1e-11"], tmp_path)
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout)
     lead = res["eigenvalues"][0]
-    assert set(lead) >= {"re", "im", "error"} and lead["physical"]
-    assert lead["re"] > 0.05 and abs(lead["im"]) > 0.05
-    assert res["n"] == 200 and res["method"] == "fd"
+    assert set(lead) >= {"re", "im", "error", "kind", "n"} and lead["kind"] == "physical"
+    assert lead["re"] > 0.05 and lead["im"] > 0.05 and lead["error"] < 1e-8 * abs(complex(lead["re"], lead["im"]))
+    assert res["n_levels"][0] == 200 and res["n"] == lead["n"] and res["method"] == "fd"
+    assert res["tolerance"] == 1e-11 and res["all_converged"] and res["continuum"][0] < -1
     with h5py.File(out) as fh:
         assert fh["eigenvalues"][0].real == pytest.approx(lead["re"], rel=1e-12)
-        assert fh["eigenfunctions/w"].shape == (len(res["eigenvalues"]), 200)
-        assert fh["baseflow/nu0"].shape == (200,)
-        for key in ("granslepc_version", "petsc_version", "slepc_version", "command_line", "e", "phi", "k", "n",
-                    "method", "theta_deg", "nu_wall", "paper_typos"):
+        assert fh["eigenfunctions/w"].shape == (len(res["eigenvalues"]), res["n"])
+        assert fh["baseflow/nu0"].shape == (res["n"],) and fh["eigenfunctions/w"].dims[1][0].name == "/z"
+        assert fh["kind"].attrs["flag_meanings"].split()[fh["kind"][0]] == "physical"
+        for key in ("granslepc_version", "petsc_version", "slepc_version", "command_line", "e", "phi", "k",
+                    "solver_n", "method", "theta_deg", "nu_wall", "paper_typos", "continuum_segment"):
             assert key in fh.attrs, key
         assert json.loads(fh.attrs["paper_typos"]) == []
+
+
+@pytest.mark.scalar
+@pytest.mark.parametrize("target", ["-0.03+0.06i", "-0.1"])
+def test_petsc_options_override_and_are_reported(tmp_path, target):
+    """-eps_target (negative, complex), -eps_nev and -eps_ncv are used and shown; an unused option is reported."""
+    from conftest import STATIONARY
+    r = run(["spectrum", "--theta", str(STATIONARY[0]), "--nu-wall", str(STATIONARY[1]), "--k", "0.4", "--n", "200",
+             "--json", "-eps_target", target, "-eps_nev", "1", "-eps_ncv", "24", "-eps_foo", "3"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res["source"] == "target" and res["nev"] == 1 and res["ncv"] == 24
+    assert res["petsc_options_unused"] == ["-eps_foo 3"]
+    if target == "-0.03+0.06i":   # the least-stable mode of this stable flow
+        lead = res["eigenvalues"][0]
+        assert abs(complex(lead["re"], lead["im"]) - (-0.03509 + 0.06158j)) < 1e-4 and lead["kind"] == "physical"
+    else:   # aimed at the real axis inside the continuum: what it finds is the continuum
+        assert all(e["kind"] != "physical" or abs(e["im"]) > 1e-3 for e in res["eigenvalues"])
+    bad = run(["spectrum", "--theta", str(STATIONARY[0]), "--nu-wall", str(STATIONARY[1]), "--k", "0.4",
+               "--n", "100", "-st_type", "nosuch"], tmp_path)
+    assert bad.returncode == 2 and "PETSc rejected" in bad.stderr and "-st_type nosuch" in bad.stderr
 
 
 BAD = [(["--e", "1.5"], "e must be in"), (["--e", "0"], "e must be in"), (["--phi", "0"], "phi must be"),
        (["--nu-wall", "0.7"], "nu_wall"), (["--nu-wall", "0"], "nu_wall"), (["--theta", "95"], "theta must be"),
        (["--theta", "0"], "theta must be"), (["--k", "-0.1"], "k must be"), (["--n", "10"], "n must be"),
-       (["--method", "spline"], "method must be"), (["--paper-typo", "eq9"], "paper_typos must be among")]
+       (["--method", "spline"], "--method: invalid choice"), (["--paper-typo", "eq9"], "paper_typos must be among")]
 
 
 @pytest.mark.parametrize("change, message", BAD)

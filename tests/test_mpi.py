@@ -13,12 +13,13 @@ def test_two_ranks_equal_serial(petsc, is_real):
     if world.getSize() < 2:
         pytest.skip("needs mpirun -n 2 (run/tests does it)")
     problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
-    par = spectrum.compute(problem, n=200, comm=world)
-    ser = spectrum.compute(problem, n=200, comm=petsc.COMM_SELF)
+    par = spectrum.compute(problem, nev=2, n=200, comm=world)
+    ser = spectrum.compute(problem, nev=2, n=200, comm=petsc.COMM_SELF)
     assert par.info["ranks"] == world.getSize() and ser.info["ranks"] == 1
-    lead_par, lead_ser = par.physical[0], ser.physical[0]
-    assert lead_par.sigma == pytest.approx(lead_ser.sigma, abs=1e-10)
-    assert np.allclose(np.abs(lead_par.fields), np.abs(lead_ser.fields), atol=1e-7)
+    assert par.info["n_levels"] == ser.info["n_levels"] and len(par.modes) == len(ser.modes) >= 1
+    for a, b in zip(par.modes, ser.modes):
+        assert a.kind == b.kind and a.sigma == pytest.approx(b.sigma, abs=1e-10)
+        assert np.allclose(np.abs(a.fields), np.abs(b.fields), atol=1e-7)
 
 
 @pytest.mark.mpi

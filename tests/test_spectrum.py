@@ -1,10 +1,13 @@
-"""Eigenvalues against physics: two discretizations, convergence, domain insensitivity, the paper's cases."""
+"""Eigenvalues against physics: the rightmost isolated modes of stable and unstable flows, two discretizations,
+convergence, domain insensitivity, the continuous spectrum, the paper's cases."""
 import numpy as np
 import pytest
 
 from conftest import POINT_B, PROPAGATING, STATIONARY, flow
 from granslepc import spectrum
 from granslepc.operator import StabilityProblem
+
+THIN = (18.613039587195143, 0.21857469557225992)   # h 5, nubar 0.2 (inverse map from the guess 18.6, 0.21)
 
 
 def nearest(s, sigma):
@@ -17,113 +20,167 @@ def lead(b, k, real, **kw):
     return s, (s.physical[0] if s.physical else None)
 
 
+def dense_check(problem, reported, n=120):
+    """Independent check that nothing isolated lies right of the reported rightmost mode: every eigenvalue of
+    the dense Chebyshev discretization that n and n/1.5 reproduce (to 10 %, off the continuum) is left of it,
+    or is it."""
+    rightmost = max(m.sigma.real for m in reported)
+    resolved = [m.sigma for m in spectrum.dense(problem, "cheb", n=n) if m.kind in ("physical", "unresolved")
+                and m.error <= 0.1 * abs(m.sigma)]
+    assert resolved, "the dense check resolved nothing"
+    assert max(s.real for s in resolved) <= rightmost + 1e-3 * max(1.0, abs(rightmost)), (resolved[:3], rightmost)
+
+
 @pytest.mark.scalar
-def test_point_B_unstable_propagating_and_converged(is_real):
+@pytest.mark.slow
+def test_point_B_pinned_against_chebyshev(is_real):
+    """Point B, k 0.2: FD order 8 (SLEPc, resolution by error) and the dense Chebyshev collocation (the paper's
+    method, n 400 vs 267) agree to 1e-7; the mode is unstable and propagating."""
     b = flow(*POINT_B)
-    s, m = lead(b, 0.2, is_real, n=400)
-    assert m is not None and m.sigma.real > 0.05 and abs(m.sigma.imag) > 0.05
-    assert m.error < 1e-8
-    _, fine = lead(b, 0.2, is_real, n=800)
-    assert abs(fine.sigma - m.sigma) < 1e-8
+    s, fd = lead(b, 0.2, is_real, z_max=75)
+    assert fd is not None and fd.sigma.real > 0.05 and fd.sigma.imag > 0.05
+    assert fd.error < 1e-8 * abs(fd.sigma) and s.modes[0] is fd
+    cheb = lead(b, 0.2, is_real, method="cheb", n=400, z_max=75, near=[fd.sigma], sigma_tol=1e-5, n_max=400)[1]
+    assert cheb is not None and abs(cheb.sigma - fd.sigma) < 1e-7, (cheb.sigma, fd.sigma)
 
 
-@pytest.mark.parametrize("k", [0.1, 0.3])
-def test_point_B_unstable_band(is_real, k):
-    _, m = lead(flow(*POINT_B), k, is_real, n=300)
-    assert m is not None and m.sigma.real > 0 and abs(m.sigma.imag) > 1e-3
+@pytest.mark.slow
+def test_stationary_case_least_stable_mode(is_real):
+    """The paper's 'stationary' case (h 8, nubar 0.23, k 0.4) is stable with the corrected equations; the
+    default run finds its least-stable isolated mode (about -0.0351 +- 0.0616 i, propagating), insensitive to
+    z_max, FD and Chebyshev agreeing to 1e-6, and the dense check finds nothing isolated right of it.
+    The free surface is sharp (nu0 falls by 1e-7 between z = 8 and 11), which Chebyshev points, sparse in the
+    middle of the mapped domain, resolve slowly: n 700 on z_max 20 (error 1.5e-3 at n 300, z_max 40)."""
+    b = flow(*STATIONARY)
+    problem = StabilityProblem(b, 0.4, real=is_real)
+    s = spectrum.compute(problem)
+    m = s.modes[0]
+    assert m.physical and m.error < 1e-8 * abs(m.sigma)
+    assert abs(m.sigma - (-0.03509 + 0.06158j)) < 1e-4, m.sigma
+    short = spectrum.compute(problem, z_max=20.0, near=[m.sigma], nev=1).modes[0]
+    assert abs(short.sigma - m.sigma) < 1e-9
+    cheb = spectrum.compute(problem, method="cheb", n=700, z_max=20.0, z_h=8.0, near=[m.sigma], sigma_tol=1e-4,
+                            n_max=700).modes[0]
+    assert abs(cheb.sigma - m.sigma) < 1e-6, (cheb.sigma, cheb.error)
+    dense_check(problem, s.modes)
+
+
+@pytest.mark.parametrize("k", [1.0, 5.0])
+@pytest.mark.slow
+def test_large_k_is_stable_with_its_decay_rate(is_real, k):
+    """Point B: the instability is a long-wave one; at k 1 and 5 every isolated mode decays, with its rate
+    reported, and the dense check finds nothing isolated right of it."""
+    problem = StabilityProblem(flow(*POINT_B), k, real=is_real)
+    s = spectrum.compute(problem, nev=2)
+    assert s.physical and all(m.sigma.real < -0.1 for m in s.modes), [m.sigma for m in s.modes]
+    dense_check(problem, s.modes)
+
+
+@pytest.mark.slow
+def test_thin_flow_is_stable(is_real):
+    """h 5, nubar 0.2 (thinner than any unstable flow of the paper's figure 5): stable at k 0.2 and 0.5."""
+    b = flow(*THIN)
+    assert abs(b.h - 5.0) < 1e-6 and abs(b.nubar - 0.2) < 1e-6
+    for k in (0.2, 0.5):
+        problem = StabilityProblem(b, k, real=is_real)
+        s = spectrum.compute(problem, nev=2)
+        assert s.physical and s.modes[0].sigma.real < 0, (k, [m.sigma for m in s.modes])
+        dense_check(problem, s.modes)
+
+
+@pytest.mark.slow
+def test_continuum_segment_bounds_the_crowd(is_real):
+    """Every nearly real eigenvalue of the dense discretization that is not isolated lies in [sigma_c, 0]
+    (the continuous spectrum computed from the base flow), and the crowd fills it (some within 5 % of each end)."""
+    problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
+    modes = spectrum.dense(problem, "fd", n=150, order=6)
+    lo, hi = (c.real for c in problem.continuum_segment(spectrum.default_z_max(12.8, 0.2)))
+    assert lo < -1 and hi == 0
+    crowd = [m.sigma.real for m in modes if abs(m.sigma.imag) < 1e-9 and m.kind == "continuum" and abs(m.sigma) > 1e-8]
+    assert len(crowd) > 20
+    assert min(crowd) >= lo * (1 + 1e-6) and max(crowd) <= 1e-10
+    assert min(crowd) < 0.95 * lo and max(crowd) > 0.05 * lo
+
+
+def test_continuum_formula_is_the_principal_part(is_real):
+    """sigma_loc(z) from the operator's coefficients equals the hand-derived -nu0 f1'(nu0) T0^1/2 / (f0 + 4/3 f2)."""
+    from granslepc import model
+    b = flow(*POINT_B)
+    z = np.linspace(0.0, 3 * b.h, 50)
+    nu0, _, T0, _ = b.state(z)
+    f = model.constitutive(b.material, nu0)
+    hand = -nu0 * f["f1"][1] * np.sqrt(T0) / (f["f0"][0] + 4.0 / 3.0 * f["f2"][0])
+    np.testing.assert_allclose(StabilityProblem(b, 0.2, real=is_real).continuum(z), hand, rtol=1e-12)
+
+
+def test_resolution_is_raised_until_the_error_target(is_real):
+    """A tight sigma_tol raises n above its start; the reported error meets it; a loose one does not raise n."""
+    b = flow(*POINT_B)
+    tight = spectrum.compute(StabilityProblem(b, 0.2, real=is_real), nev=1, n=120, sigma_tol=1e-9)
+    assert tight.info["n"] > 120 and tight.info["n_levels"][0] == 120
+    assert tight.modes[0].error <= 1e-9 * abs(tight.modes[0].sigma)
+    loose = spectrum.compute(StabilityProblem(b, 0.2, real=is_real), nev=1, n=120, sigma_tol=1e-3)
+    assert loose.info["n"] < tight.info["n"] and loose.modes[0].physical
+    assert abs(loose.modes[0].sigma - tight.modes[0].sigma) <= 1e-3 * abs(tight.modes[0].sigma)
+    bounded = spectrum.compute(StabilityProblem(b, 0.2, real=is_real), nev=1, n=60, sigma_tol=1e-14, n_max=90)
+    assert bounded.info["n"] <= 90 and bounded.modes[0].kind == "unresolved"
 
 
 def test_fd_converges_at_design_order(is_real):
     b = flow(*POINT_B)
-    ref = lead(b, 0.2, is_real, n=800, order=8, z_max=75)[1].sigma
+    ref = lead(b, 0.2, is_real, n=800, order=8, z_max=75, nev=1)[1].sigma
     for order in (4, 6):
-        errs = [nearest(lead(b, 0.2, is_real, n=n, order=order, z_max=75)[0], ref)[1] for n in (120, 240)]
+        errs = [abs(lead(b, 0.2, is_real, n=n, order=order, z_max=75, near=[ref], sigma_tol=1, n_max=n)[0].modes[0].sigma
+                    - ref) for n in (120, 240)]
         observed = np.log2(errs[0] / errs[1])
         assert observed > order - 1.2, (order, errs, observed)
 
 
-@pytest.mark.scalar
-def test_fd_agrees_with_chebyshev(is_real):
-    """FD order 8 (SLEPc) and the dense Chebyshev collocation (the paper's method) at converged resolutions."""
-    b = flow(*POINT_B)
-    fd = lead(b, 0.2, is_real, n=800, z_max=75)[1]
-    cheb = lead(b, 0.2, is_real, method="cheb", n=400, z_max=75, near=fd.sigma, nev=1)[1]
-    assert cheb is not None and cheb.error < 1e-6 and fd.error < 1e-9, (cheb, fd.error)
-    assert abs(cheb.sigma - fd.sigma) < 1e-7, (cheb.sigma, fd.sigma)
-
-
 def test_insensitive_to_z_max_and_z_h(is_real):
     b = flow(*POINT_B)
-    base = lead(b, 0.2, is_real, n=400, z_max=75)[1].sigma
-    assert abs(lead(b, 0.2, is_real, n=500, z_max=110)[1].sigma - base) < 1e-7
-    assert abs(lead(b, 0.2, is_real, n=400, z_max=75, z_h=8.0)[1].sigma - base) < 1e-7
+    base = lead(b, 0.2, is_real, z_max=75, nev=1)[1].sigma
+    assert abs(lead(b, 0.2, is_real, z_max=110, near=[base])[1].sigma - base) < 1e-7
+    assert abs(lead(b, 0.2, is_real, z_max=75, z_h=8.0, near=[base])[1].sigma - base) < 1e-7
 
 
 def test_exact_far_field_converges_faster_in_z_max(is_real):
     b = flow(*POINT_B)
-    ref = lead(b, 0.2, is_real, n=500, z_max=120)[1].sigma
-    err = {ff: abs(lead(b, 0.2, is_real, n=300, z_max=40, farfield=ff)[1].sigma - ref) for ff in ("exact", "paper")}
+    ref = lead(b, 0.2, is_real, z_max=120, nev=1)[1].sigma
+    err = {ff: abs(lead(b, 0.2, is_real, n=300, z_max=40, farfield=ff, near=[ref], sigma_tol=1e-6)[0].modes[0].sigma
+                   - ref) for ff in ("exact", "paper")}
     assert err["exact"] < err["paper"], err
 
 
-def test_crowd_of_near_real_eigenvalues_is_rejected(is_real):
-    s = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2, real=is_real), method="cheb", n=100, z_max=75)
-    near_real = [m for m in s.modes if abs(m.sigma.imag) < 1e-8 and -1.0 < m.sigma.real <= 1e-12]
-    assert len(near_real) > 20
-    assert not any(m.physical for m in near_real if abs(m.sigma.real) < 1e-6)
-    assert nearest(s, 0.0589806 + 0.0716661j)[1] < 1e-2  # dense n = 100 is not converged to better
-
-
-def rightmost_resolved(b, k, is_real, n=120):
-    """Largest Re sigma over the dense Chebyshev eigenvalues that the two resolutions reproduce to 10 %
-    (moving modes and the crowd near 0 alike); spurious eigenvalues move by O(|sigma|) and are left out.
-    A coarse dense resolution can miss a mode of a sharp profile (docs/paper-typos.md), so FD + SLEPc near
-    Re sigma = 0.5, where any unstable mode would be nearer than every stable one, must agree."""
-    problem = StabilityProblem(b, k, real=is_real)
-    s = spectrum.compute(problem, method="cheb", n=n)
-    resolved = [m.sigma.real for m in s.modes if m.error <= 0.1 * abs(m.sigma) + 1e-10]
-    assert len(resolved) > 10
-    fd = [m.sigma.real for m in spectrum.compute(problem, n=200).physical]
-    assert (max(fd, default=-1.0) > 1e-8) == (max(resolved) > 1e-8), (fd, max(resolved))
-    return max(resolved)
-
-
-def test_large_k_is_stable(is_real):
-    """At point B nothing lies right of the accumulation point sigma = 0 for k >= 1 (the continuous spectrum of
-    the dilute far field ends there), while the same criterion sees the unstable mode at k = 0.2."""
-    b = flow(*POINT_B)
-    assert rightmost_resolved(b, 0.2, is_real) > 0.05
-    for k in (1.0, 3.0):
-        assert rightmost_resolved(b, k, is_real) < 1e-8, k
-
-
-@pytest.mark.parametrize("theta, nu_wall", [(20.0, 0.15), (16.0, 0.3)])
-def test_thin_flows_are_stable(is_real, theta, nu_wall):
-    b = flow(theta, nu_wall)
-    assert b.h < 7
-    for k in (0.2, 0.5):
-        assert rightmost_resolved(b, k, is_real) < 1e-8, (b.h, b.nubar, k)
-
-
-def test_conjugate_pairs_in_a_fixed_order():
-    modes = [spectrum.Mode(s, 0.0, 0.0, True, None) for s in (-1 + 0j, 0.1 - 1j, 0.1 + 1j + 1e-15)]
-    assert [m.sigma.imag > 0 for m in spectrum.ordered(modes)] == [True, False, False]
+@pytest.mark.scalar
+def test_superlu_dist_equals_mumps(is_real):
+    problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
+    mumps = spectrum.compute(problem, nev=2, n=200, near=[0.059 + 0.072j, -0.075 + 0.419j])
+    superlu = spectrum.compute(problem, nev=2, n=200, near=[0.059 + 0.072j, -0.075 + 0.419j],
+                               direct_solver="superlu_dist")
+    assert "superlu_dist" in superlu.info["solver"] and "mumps" in mumps.info["solver"]
+    assert len(mumps.modes) == len(superlu.modes) == 2
+    for a, b in zip(mumps.modes, superlu.modes):
+        assert abs(a.sigma - b.sigma) < 1e-10, (a.sigma, b.sigma)
 
 
 @pytest.mark.scalar
 def test_propagating_case_is_only_marginally_unstable(is_real):
     """Paper's figure 9 case (h 10, nubar 0.13, k 0.2): with the corrected equations Re sigma ~ 1e-4."""
-    _, m = lead(flow(*PROPAGATING), 0.2, is_real, n=400)
+    _, m = lead(flow(*PROPAGATING), 0.2, is_real, nev=1)
     assert m is not None and 0 < m.sigma.real < 1e-3 and abs(m.sigma.imag) > 0.05
-    assert m.error < 1e-7
+    assert m.error < 1e-8 * abs(m.sigma)
 
 
 @pytest.mark.scalar
 def test_real_form_equals_complex_form(is_real):
-    """Complex build: the v -> i v real formulation (used by the real build) and the complex one agree."""
+    """Complex build: the v -> i v real formulation (used by the real build) and the complex one agree, and
+    the mirror image of a mode has the conjugate eigenvalue."""
     if is_real:
         pytest.skip("needs the complex PETSc build (run/tests runs it)")
     b = flow(*POINT_B)
-    a = lead(b, 0.2, True, n=300)[1].sigma
-    c = lead(b, 0.2, False, n=300)[1].sigma
-    assert abs(a - c) < 1e-9
+    a = lead(b, 0.2, True, n=300, nev=1)[1]
+    c = lead(b, 0.2, False, n=300, nev=1)[1]
+    assert abs(a.sigma - c.sigma) < 1e-9
+    np.testing.assert_allclose(np.abs(a.fields), np.abs(c.fields), atol=1e-7)
+    mirror = spectrum.compute(StabilityProblem(b, 0.2, real=False), n=300, target=a.sigma.conjugate(), nev=1)
+    assert abs(mirror.modes[0].sigma - a.sigma) < 1e-9  # found at -i, reported as its Im > 0 member

@@ -5,11 +5,9 @@ of h. Each (h, nubar) is inverted with that variant's own base flow; with --h-le
 equations are also solved with h defined where nu0 falls to another fraction of its maximum than the
 paper's 1 % (nubar the mean density over [0, h]).
 
-Stability is decided on the whole dense Chebyshev spectrum (n vs 0.75 n): the largest Re sigma among the
-eigenvalues the two resolutions reproduce to 10 % (as tests/test_spectrum.py does; SLEPc shift-and-invert
-cannot reach the modes of a stable flow, see the README). At every point the leading physical mode of finite
-differences (order 8, n 400 vs 300, SLEPc, the eigenvalues nearest Re sigma = 0.5) is computed too: it is
-the accurate value of an unstable mode, and finds unstable modes that the dense resolution may miss.
+Two independent verdicts: the whole dense Chebyshev spectrum (n vs n / 1.5), the largest Re sigma among the
+eigenvalues the two resolutions reproduce to 10 % (as tests/test_spectrum.py does), and the rightmost
+isolated mode of finite differences (order 8, SLEPc, resolved to 1e-8 by spectrum.compute, stable or not).
 (The eq1:nu typo is not in the list: it gives growth rates of order 1 to 7, far from the paper's.)
 Prints a Markdown table row by row and writes a JSON file.
 Usage: eigenfunction_cases.py OUT.json [--n N] [--variants NAME ...] [--h-levels FRACTION ...]
@@ -49,10 +47,10 @@ def rightmost(flow, k, n, z_max_factor=1.0, farfield="exact", z_max=None):
     mode, or None}; z_max defaults to z_max_factor times spectrum.default_z_max."""
     problem = StabilityProblem(flow, k, farfield=farfield)
     z_max = z_max or spectrum.default_z_max(flow.h, k) * z_max_factor
-    s = spectrum.compute(problem, method="cheb", n=n, z_max=z_max)
-    m = max((m for m in s.modes if m.error <= 0.1 * abs(m.sigma) + 1e-10), key=lambda m: m.sigma.real)
+    modes = spectrum.dense(problem, "cheb", n=n, z_max=z_max)
+    m = max((m for m in modes if m.error <= 0.1 * abs(m.sigma) + 1e-10), key=lambda m: m.sigma.real)
     out = {"dense": {"re": m.sigma.real, "im": m.sigma.imag, "error": m.error}, "fd": None}
-    fd = spectrum.compute(problem, method="fd", n=400, z_max=z_max).physical
+    fd = spectrum.compute(problem, z_max=z_max, nev=1).physical
     if fd:
         out["fd"] = {"re": fd[0].sigma.real, "im": fd[0].sigma.imag, "error": fd[0].error}
     return out
