@@ -99,8 +99,17 @@ def _use_build_python_path(builds: dict, scalar: str) -> None:
             sys.path.append(path)
 
 
+_LOADED = {}   # the build chosen by the first import: PETSc is one per process
+
+
 def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
-    """Import (PETSc, SLEPc) of the requested scalar type, passing `argv` options to PETSc."""
+    """Import (PETSc, SLEPc) of the requested scalar type, passing `argv` options to PETSc. The first call
+    chooses the build (PETSC_DIR/SLEPC_DIR, once); later calls return it, or refuse another scalar type."""
+    if _LOADED:
+        if requested_scalar(scalar) not in (None, _LOADED["scalar"]):
+            raise PetscUnavailable(f"the {_LOADED['scalar']} PETSc build is already loaded in this process; "
+                                   f"choose the scalar type before the first PETSc call")
+        return _LOADED["modules"]
     scalar = select(scalar)
     try:
         import petsc4py
@@ -124,6 +133,7 @@ def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
         raise PetscUnavailable(f"a {scalar} PETSc build was requested but the importable one "
                                f"(PETSC_DIR={os.environ.get('PETSC_DIR')!r}) is {have}; point PETSC_DIR/"
                                f"SLEPC_DIR at a {scalar} build or run ./run/setup")
+    _LOADED.update(scalar=have, modules=(PETSc, SLEPc))
     return PETSc, SLEPc
 
 

@@ -43,6 +43,7 @@ SPARE = 2                 # modes followed through the resolutions beyond nev (o
 SAME = 1e-7               # two refined eigenvalues closer than SAME |sigma| are one mode
 BAND_TOL = 1e-6           # |Im sigma| and distance to the segment (relative to max(1, |sigma_c|)) of the continuum
 ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its error is not isolated from it
+LOCATED = 0.1             # ... where that error is below LOCATED |sigma| (else the mode is just spurious)
 OFFSET = 1e-4             # a refinement aims OFFSET |sigma| off the previous value (an LU at an eigenvalue is singular)
 KINDS = ("physical", "unresolved", "spurious", "continuum")
 FIELD_NAMES = ("nu", "u", "v", "w", "T")
@@ -225,7 +226,8 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol):
         error = float(abs(coarse.sigma[j] - sigma))
         if _correlation(fine.disc.z, fine.fields[i], coarse.disc.z, coarse.fields[j]) < EIGENFUNCTION_MATCH:
             out.append(("spurious", error))
-        elif in_continuum(sigma, segment, error):   # consistent, but not isolated from the segment within its error
+        elif in_continuum(sigma, segment, error if error <= LOCATED * abs(sigma) else 0.0):
+            # consistent and located, but not isolated from the segment within its error
             out.append(("continuum", error))
         else:
             out.append(("physical" if error <= sigma_tol * abs(sigma) + 1e-14 else "unresolved", error))
@@ -294,8 +296,8 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     for key in ("ncv", "max_it", "tolerance", "ranks", "real_equivalent_form"):
         if reports and key in reports[0]:
             info[key] = reports[0][key]
-    if target is not None and reports:
-        info["target"] = reports[0].get("target", [target.real, target.imag])
+    if target is not None:
+        info["target"] = [complex(target).real, complex(target).imag]
     return Spectrum(problem, fine.disc, modes, rejected, segment, info)
 
 
