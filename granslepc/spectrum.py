@@ -101,6 +101,12 @@ class _Setup:
     z_max: float
     z_h: float
 
+    @classmethod
+    def of(cls, problem: StabilityProblem, method: str, order: int, z_max: float | None, z_h: float | None):
+        """With the default domain: z_max = default_z_max(h, k), z_h = min(h, z_max / 4)."""
+        z_max = z_max or default_z_max(problem.baseflow.h, problem.k)
+        return cls(problem, method, order, z_max, z_h or min(problem.baseflow.h, z_max / 4))
+
     def matrices(self, n: int, method: str | None = None, order: int | None = None, part=(0, 1)):
         """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition."""
         disc = discretization.discretize(method or self.method, n, self.z_max, self.z_h, order or self.order)
@@ -252,11 +258,8 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     n_max = max(N_MAX, n) if n_max is None else n_max
     if n_max < n:
         raise ValueError(f"n_max must be >= n = {n}, got {n_max}")
-    flow = problem.baseflow
-    z_max = z_max or default_z_max(flow.h, problem.k)
-    z_h = z_h or min(flow.h, z_max / 4)
-    setup = _Setup(problem, method, order, z_max, z_h)
-    segment = problem.continuum_segment(z_max)
+    setup = _Setup.of(problem, method, order, z_max, z_h)
+    segment = problem.continuum_segment(setup.z_max)
     options = {"scalar": scalar, "comm": comm, "direct_solver": direct_solver}
     if target is not None:
         targets, per_target, source = [complex(target)], nev, "target"
@@ -290,7 +293,7 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
             "all_converged": all(r["all_converged"] for r in reports),
             "iterations_max": max((r.get("iterations", 0) for r in reports), default=0),
             "n": n, "n_coarse": int(coarse.disc.n), "n_levels": levels, "n_max": n_max, "sigma_tol": sigma_tol,
-            "method": method, "order": order if method == "fd" else -1, "z_max": z_max, "z_h": z_h,
+            "method": method, "order": order if method == "fd" else -1, "z_max": setup.z_max, "z_h": setup.z_h,
             "nev": nev, "continuum": [segment[0].real, segment[1].real],
             "found": len(modes), "resolved": sum(m.physical for m in modes)}
     for key in ("ncv", "max_it", "tolerance", "ranks", "real_equivalent_form"):
@@ -339,10 +342,8 @@ def dense(problem: StabilityProblem, method: str = "cheb", n: int = 120, order: 
     criterion: this entry point gives the picture of the whole spectrum, not converged digits), continuum on
     the segment, spurious otherwise. Rightmost first."""
     check_resolution(method, n, order)
-    flow = problem.baseflow
-    z_max = z_max or default_z_max(flow.h, problem.k)
-    setup = _Setup(problem, method, order, z_max, z_h or min(flow.h, z_max / 4))
-    segment = problem.continuum_segment(z_max)
+    setup = _Setup.of(problem, method, order, z_max, z_h)
+    segment = problem.continuum_segment(setup.z_max)
     levels = []
     for size in (n, _coarse(n)):
         disc, A, B, col_scale = setup.matrices(size)

@@ -96,6 +96,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, change, message):
     assert not os.listdir(tmp_path)
 
 
+@pytest.mark.slow
 def test_atlas_hdf5_and_figures(tmp_path):
     import h5py
     out = tmp_path / "atlas.h5"
@@ -126,6 +127,7 @@ def test_atlas_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
     assert r.returncode == 2 and message in r.stderr and not list(tmp_path.iterdir()), r.stderr
 
 
+@pytest.mark.slow
 def test_demo_writes_its_files(tmp_path):
     """The demo builds its run from the spectrum command's own options (point B at a small n)."""
     r = run(["demo", "-o", str(tmp_path / "demo"), "--n", "200"], tmp_path)
