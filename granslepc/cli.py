@@ -263,7 +263,7 @@ def _report(flow, result, as_json):
                "rejected": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "n": m.n}
                             for m in result.rejected], **result.info}
     if as_json:
-        print(json.dumps(summary, default=_json_number))
+        print(json.dumps(_finite(summary), default=str))
         return
     print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
                                     for k, v in flow.summary().items()))
@@ -286,8 +286,15 @@ def _report(flow, result, as_json):
     print(f"rejected on the way: {counts['spurious']} spurious, {counts['continuum']} continuum")
 
 
-def _json_number(value):
-    return None if isinstance(value, float) and not math.isfinite(value) else str(value)
+def _finite(value):
+    """The value with non-finite floats as None (valid JSON: no bare NaN or Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: _finite(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(item) for item in value]
+    return value
 
 
 def cmd_spectrum(a, petsc_argv):

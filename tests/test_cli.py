@@ -40,7 +40,7 @@ def test_spectrum_json_and_hdf5(tmp_path):
     r = run(["spectrum", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2", "--n", "200",
              "--nev", "2", "--json", "-o", str(out), "-eps_tol", "1e-11"], tmp_path)
     assert r.returncode == 0, r.stderr
-    res = json.loads(r.stdout)
+    res = json.loads(r.stdout, parse_constant=lambda name: pytest.fail(f"bare {name} in the JSON"))
     lead = res["eigenvalues"][0]
     assert set(lead) >= {"re", "im", "error", "kind", "n"} and lead["kind"] == "physical"
     assert lead["re"] > 0.05 and lead["im"] > 0.05 and lead["error"] < 1e-8 * abs(complex(lead["re"], lead["im"]))
