@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from granslepc import atlas, inverse
-from granslepc.baseflow import NoSteadyFlow
 from granslepc.model import Material
 
 NU_WALLS = (0.002, 0.55, 9)   # log-spaced wall densities: the top of the range is reached by dilute flows
