@@ -9,10 +9,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import io
 import logging
 import math
 import os
-import tempfile
 
 import numpy as np
 
@@ -189,7 +189,7 @@ def _atlas_table(material: Material) -> GuessTable:
 @functools.lru_cache(maxsize=8)
 def guess_table(material: Material) -> GuessTable:
     """The guess table of `material`: shipped in the package for the paper's materials, else cached under the
-    user's cache directory (codegen.cache_dir), else computed (about 75 s) and cached. A table only gives
+    user's cache directory (codegen.cache_dir), else computed (minutes: two atlases) and cached. A table only gives
     Newton's starting point; the flow found is the material's own, whatever version computed the table."""
     for path in _table_files(material):
         if os.path.exists(path):
@@ -203,15 +203,10 @@ def guess_table(material: Material) -> GuessTable:
 
 
 def write_guess_table(table: GuessTable, path: str) -> None:
-    try:
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".tmp-", suffix=".npz")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, theta_deg=np.asarray(table.grid.theta_deg), nu_wall=np.asarray(table.grid.nu_wall),
-                     status=table.status, h=table.table["h"], nubar=table.table["nubar"])
-        os.replace(tmp, path)
-    except OSError as exc:
-        log.warning("guess table not cached (%s): each process builds it again", exc)
+    buffer = io.BytesIO()
+    np.savez(buffer, theta_deg=np.asarray(table.grid.theta_deg), nu_wall=np.asarray(table.grid.nu_wall),
+             status=table.status, h=table.table["h"], nubar=table.table["nubar"])
+    codegen.write_cached(path, buffer.getvalue(), "guess table")
 
 
 def refined_guess(material: Material, h: float, nubar: float) -> tuple:
