@@ -183,7 +183,7 @@ def _correlation(fine_z, fine, coarse_z, coarse):
 
 @dataclasses.dataclass
 class _Level:
-    """Eigenpairs of one resolution, one per target (None where nothing converged)."""
+    """The distinct eigenpairs (Im sigma >= 0) that one resolution's solves at its targets converged to."""
 
     disc: discretization.Discretization
     sigma: list
