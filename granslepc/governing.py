@@ -64,9 +64,10 @@ def heat_flux(nu, T):
     return [-closure(nu, T)["K"] * sp.diff(T, xi) for xi in COORDS]
 
 
-def equations(nu, vel, T):
-    """Residuals of mass, momentum (x, y, z) and energy conservation (eqs 2.1-2.3)."""
-    gravity = (sp.sin(theta), 0, -sp.cos(theta))
+def equations(nu, vel, T, gravity_scale=1, dissipation_scale=1):
+    """Residuals of mass, momentum (x, y, z) and energy conservation (eqs 2.1-2.3); the scales multiply the
+    gravity acceleration and the collisional dissipation gamma (1 and 1: the physics)."""
+    gravity = tuple(gravity_scale * c for c in (sp.sin(theta), 0, -sp.cos(theta)))
     sigma, grad = stress(vel, nu, T)
     q = heat_flux(nu, T)
 
@@ -77,7 +78,7 @@ def equations(nu, vel, T):
     momentum = [nu * gravity[i] + sum(sp.diff(sigma[j, i], COORDS[j]) for j in range(3)) - nu * material(vel[i])
                 for i in range(3)]
     production = sum(sigma[i, j] * grad[i, j] for i in range(3) for j in range(3))
-    energy = (production - sum(sp.diff(q[j], COORDS[j]) for j in range(3)) - closure(nu, T)["gamma"]
+    energy = (production - sum(sp.diff(q[j], COORDS[j]) for j in range(3)) - dissipation_scale * closure(nu, T)["gamma"]
               - sp.Rational(3, 2) * nu * material(T))
     return [mass, *momentum, energy]
 

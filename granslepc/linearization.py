@@ -29,9 +29,11 @@ from . import governing as g
 from .model import FUNCTIONS, MAX_ORDER
 
 sigma, k, kx = sp.symbols("sigma k k_x")
+# mechanism switches of the linearised equations only (section 6.1): gravity and collisional dissipation scales
+gravity_scale, dissipation_scale = sp.symbols("c_g c_gamma")
 NU, U, T, TP = sp.symbols("nu0 u0 T0 dT0")
 STATE = (NU, U, T, TP)
-PARAMETERS = (g.theta, g.e, g.e_w, g.phi, k, kx)
+PARAMETERS = (g.theta, g.e, g.e_w, g.phi, k, kx, gravity_scale, dissipation_scale)
 F_SYMBOLS = tuple(sp.Symbol(f"{name}_{order}") for name in FUNCTIONS for order in range(MAX_ORDER + 1))
 
 
@@ -134,13 +136,19 @@ def _printed_minus_derived(name):
     """Residual term that turns the derived equation of row _PRINTED_ROWS[name] into the printed one."""
     def term(nu, vel, T):
         if name == "table2:gamma1":  # the energy row holds -gamma
-            return [g.closure(nu, T)["gamma"] - g.f("f5", nu) * T ** sp.Rational(3, 2)]
+            return [dissipation_scale * (g.closure(nu, T)["gamma"] - g.f("f5", nu) * T ** sp.Rational(3, 2))]
         return [vel[2] * (sp.diff(_u0, g.z) - sp.diff(_nu0, g.z))]  # base fields: only w is perturbed
     return term
 
 
+def _scaled_equations(nu, vel, T):
+    return g.equations(nu, vel, T, gravity_scale, dissipation_scale)
+
+
 def _linearised_equations(typos):
-    rows = _linearise(g.equations)
+    """The linearised rows (eq 4.3), gravity and dissipation scaled by the symbols gravity_scale and
+    dissipation_scale: the base flow (eliminated through base_flow_rhs) keeps both at 1."""
+    rows = _linearise(_scaled_equations)
     for name in set(typos) & set(_PRINTED_ROWS):
         rows[_PRINTED_ROWS[name]] += _linearise(_printed_minus_derived(name))[0]
     return rows
@@ -214,7 +222,7 @@ def evaluate_operator(state, fvals, params, real: bool = True, typos: tuple = ()
     """Numeric coefficient arrays: name -> (npts, rows, 5), complex unless `real`.
 
     state: (nu0, u0, T0, dT0) arrays of one shape; fvals: model.constitutive(...) dict at nu0;
-    params: (theta, e, e_w, phi, k, kx).
+    params: (theta, e, e_w, phi, k, kx, gravity_scale, dissipation_scale).
     """
     fn, keys, shapes = numeric_operator(real, typos)
     npts = np.shape(state[0])

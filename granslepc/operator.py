@@ -31,6 +31,15 @@ WALL_REPLACES = (NU, U, V, T)  # rows replaced by governing.WALL_CONDITIONS, in 
 FAR_BLOCKS = ((U,), (V, W), (T,))  # decoupled far-field blocks
 
 
+SCALE_MAX = 100.0  # bound of the mechanism scales (gravity, dissipation)
+
+
+def check_scale(name: str, value) -> None:
+    """A mechanism scale: finite, in [0, SCALE_MAX]."""
+    if not (isinstance(value, (int, float)) and 0.0 <= value <= SCALE_MAX):
+        raise ValueError(f"{name} (scale of the linearised {name}) must be in [0, {SCALE_MAX:g}], got {value!r}")
+
+
 @dataclasses.dataclass(frozen=True)
 class BoundaryRow:
     """Replace equation `equation` at the first (end=0) or last (end=-1) node by Q.X' + R.X = 0."""
@@ -43,13 +52,20 @@ class BoundaryRow:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class StabilityProblem:
-    """Transverse normal modes exp(sigma t + i kx x + i k y) of a base flow (kx = 0: the paper's case)."""
+    """Transverse normal modes exp(sigma t + i kx x + i k y) of a base flow (kx = 0: the paper's case).
+
+    gravity, dissipation: scales of the gravity acceleration and of the collisional dissipation gamma in the
+    linearised equations only (section 6.1: gravity modified, gamma = 0 with dissipation=0); the base flow is
+    the physical one whatever they are.
+    """
 
     baseflow: BaseFlow
     k: float
     kx: float = 0.0
     farfield: str = "exact"
     real: bool = True
+    gravity: float = 1.0
+    dissipation: float = 1.0
 
     def __post_init__(self):
         if not (isinstance(self.k, (int, float)) and math.isfinite(self.k) and self.k > 0):
@@ -58,6 +74,8 @@ class StabilityProblem:
             raise ValueError("kx != 0 is derived symbolically but not solved yet: use kx = 0")
         if self.farfield not in FARFIELDS:
             raise ValueError(f"farfield must be one of {FARFIELDS}, got {self.farfield!r}")
+        for name in ("gravity", "dissipation"):
+            check_scale(name, getattr(self, name))
 
     @property
     def kappa(self) -> float:
@@ -65,7 +83,7 @@ class StabilityProblem:
 
     def _params(self):
         m = self.baseflow.material
-        return (self.baseflow.theta, m.e, m.e_w, m.phi, self.k, self.kx)
+        return (self.baseflow.theta, m.e, m.e_w, m.phi, self.k, self.kx, self.gravity, self.dissipation)
 
     def _coefficients_at(self, state) -> dict:
         fvals = model.constitutive(self.baseflow.material, state[0])

@@ -45,7 +45,7 @@ def test_generated_operator_matches_appendix(nu, u, T, Tp, theta, k, printed):
     m = Material(e=0.7, phi=0.08, e_w=0.5)
     f = model.constitutive(m, np.array([nu]))
     c = lin.evaluate_operator(tuple(np.array([v]) for v in (nu, u, T, Tp)), f,
-                              (theta, m.e, m.e_w, m.phi, k, 0.0), real=False, typos=printed)
+                              (theta, m.e, m.e_w, m.phi, k, 0.0, 1.0, 1.0), real=False, typos=printed)
     sigma = 0.3 - 0.2j
     f0 = {name: v[:, 0] for name, v in f.items()}
     L, M, N, Q, R = paper_appendix.appendix_matrices(nu, u, T, Tp, theta, m.e, m.e_w, m.phi, k, sigma, f0,
@@ -61,10 +61,35 @@ def test_real_formulation_is_the_complex_one_after_v_to_iv():
     m = Material()
     st = tuple(np.array([v]) for v in (0.2, 5.0, 3.0, -0.4))
     f = model.constitutive(m, st[0])
-    p = (np.radians(21), m.e, m.e_w, m.phi, 0.3, 0.0)
+    p = (np.radians(21), m.e, m.e_w, m.phi, 0.3, 0.0, 1.0, 1.0)
     cr = lin.evaluate_operator(st, f, p, real=True)
     cc = lin.evaluate_operator(st, f, p, real=False)
     col = np.diag([1, 1, 1j, 1, 1])
     for name in ("L", "M", "NA", "NB", "Q", "R"):
         rows = np.diag([1, 1, -1j, 1, 1][: cc[name].shape[1]])
         np.testing.assert_allclose(rows @ cc[name][0] @ col, cr[name][0], atol=1e-12, err_msg=name)
+
+
+def test_mechanism_scales_change_only_the_gravity_and_dissipation_terms():
+    """Section 6.1 switches, against the hand-linearised terms: nu1 g in the x- and z-momentum rows and
+    gamma_1 = (1 - e^2) (f5' T0^3/2 nu1 + 3/2 f5 T0^1/2 T1) in the energy row; nothing else moves."""
+    m = Material(e=0.7, phi=0.08)
+    st = tuple(np.array([v]) for v in (0.2, 5.0, 3.0, -0.4))
+    f = model.constitutive(m, st[0])
+    theta = np.radians(21)
+
+    def operator(gravity, dissipation):
+        return lin.evaluate_operator(st, f, (theta, m.e, m.e_w, m.phi, 0.3, 0.0, gravity, dissipation))
+
+    base, heavy, cold = operator(1.0, 1.0), operator(3.0, 1.0), operator(1.0, 0.0)
+    T0 = st[2][0]
+    expected_gravity = np.zeros((5, 5))
+    expected_gravity[1, 0], expected_gravity[3, 0] = 2 * np.sin(theta), -2 * np.cos(theta)
+    expected_gamma = np.zeros((5, 5))
+    expected_gamma[4, 0] = (1 - m.e ** 2) * f["f5"][1][0] * T0 ** 1.5
+    expected_gamma[4, 4] = (1 - m.e ** 2) * 1.5 * f["f5"][0][0] * T0 ** 0.5
+    for name in ("L", "M", "NA", "NB", "Q", "R"):
+        want_heavy = expected_gravity if name == "NA" else 0.0
+        want_cold = expected_gamma if name == "NA" else 0.0
+        np.testing.assert_allclose(heavy[name][0] - base[name][0], want_heavy, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(cold[name][0] - base[name][0], want_cold, atol=1e-12, err_msg=name)
