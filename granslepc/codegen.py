@@ -15,9 +15,10 @@ import hashlib
 import inspect
 import logging
 import os
-import tempfile
 
 import sympy as sp
+
+from .files import atomic_write
 
 log = logging.getLogger(__name__)
 EQUATION_MODULES = ("governing.py", "linearization.py", "model.py")
@@ -78,10 +79,6 @@ def write_cached(path: str, data: bytes, what: str) -> None:
     """Write a cache file atomically (a temporary file in its folder, then rename: concurrent MPI ranks write
     the same bytes); where that fails, warn that `what` is not cached and go on."""
     try:
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".tmp-")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
+        atomic_write(path, data)
     except OSError as exc:
         log.warning("%s not cached (%s): each process computes it again", what, exc)
