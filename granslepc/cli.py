@@ -1,4 +1,4 @@
-"""Command line: granslepc {info, baseflow, spectrum, atlas, plot, demo}. Bad input exits with code 2 and writes nothing.
+"""Command line: granslepc {info, baseflow, spectrum, dispersion, critical, sweep, atlas, plot, demo}. Bad input exits with code 2 and writes nothing.
 
 PETSc/SLEPc options (-eps_*, -st_*, -pc_*, -ksp_*, -mat_*, -log_view, ...) anywhere on the line are passed
 to PETSc's options database.
@@ -6,7 +6,9 @@ to PETSc's options database.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+import logging
 import math
 import os
 import sys
@@ -109,16 +111,11 @@ def _atlas_args(p):
     p.add_argument("-o", "--output", help="HDF5 atlas file")
 
 
-def _spectrum_args(p):
+def _solver_args(p, nev: int):
+    """The discretization and mode-finder settings shared by spectrum, dispersion and critical."""
     from .spectrum import N_MAX, SCOUT_N, SIGMA_TOL
     g = p.add_argument_group("stability problem and discretization")
-    g.add_argument("--k", type=float, required=p.prog.endswith("spectrum"),
-                   help="transverse wavenumber k > 0, in 1/d")
-    g.add_argument("--nev", type=int, default=4, help="rightmost isolated modes wanted (default 4; -eps_nev too)")
-    g.add_argument("--target", help="complex sigma (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
-                                    "the rightmost (-eps_target too, negative and complex values included)")
-    g.add_argument("--near", nargs="+", metavar="SIGMA",
-                   help="refine these approximate eigenvalues instead of scouting (continuation)")
+    g.add_argument("--nev", type=int, default=nev, help=f"rightmost isolated modes wanted (default {nev})")
     g.add_argument("--n", type=int, default=400, help="first resolution, grid points (default 400)")
     g.add_argument("--sigma-tol", type=float, default=SIGMA_TOL,
                    help=f"target on |sigma(n) - sigma(n/1.5)| / |sigma| (default {SIGMA_TOL:g}); n grows by 1.5 "
@@ -129,27 +126,78 @@ def _spectrum_args(p):
     g.add_argument("--method", default="fd", choices=("fd", "cheb"),
                    help="fd: sparse FD + SLEPc (default); cheb: dense Chebyshev collocation (the paper's)")
     g.add_argument("--order", type=int, default=8, help="finite-difference order: 2, 4, 6, 8, 10 (default 8)")
-    g.add_argument("--z-max", type=float, help="domain height in d (default max(5 h, 15 / k))")
-    g.add_argument("--z-h", type=float, help="half the points lie below z_h, in d (default h)")
     g.add_argument("--farfield", default="exact", choices=("exact", "paper"),
                    help="exact: decaying subspace (default); paper: d/dz = -k")
+    m = p.add_argument_group("mechanism switches: the linearised equations only, never the base flow (section 6.1)")
+    m.add_argument("--gravity", type=float, default=1.0, help="scale of gravity (default 1)")
+    m.add_argument("--dissipation", type=float, default=1.0,
+                   help="scale of the collisional dissipation gamma (default 1; 0: the paper's gamma = 0)")
+
+
+def _spectrum_args(p):
+    _solver_args(p, nev=4)
+    g = p.add_argument_group("wavenumber and targets")
+    g.add_argument("--k", type=float, required=p.prog.endswith("spectrum"),
+                   help="transverse wavenumber k > 0, in 1/d")
+    g.add_argument("--target", help="complex sigma (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
+                                    "the rightmost (-eps_target too, negative and complex values included)")
+    g.add_argument("--near", nargs="+", metavar="SIGMA",
+                   help="refine these approximate eigenvalues instead of scouting (continuation)")
+    g.add_argument("--z-max", type=float, help="domain height in d (default max(5 h, 15 / k))")
+    g.add_argument("--z-h", type=float, help="half the points lie below z_h, in d (default h)")
     p.add_argument("-o", "--output", help="HDF5 result file")
+
+
+def _dispersion_args(p):
+    _solver_args(p, nev=2)
+    g = p.add_argument_group("wavenumbers")
+    g.add_argument("--k-min", type=float, default=0.02, help="smallest k, in 1/d (default 0.02)")
+    g.add_argument("--k-max", type=float, default=1.0, help="largest k, in 1/d (default 1)")
+    g.add_argument("--nk", type=int, default=25, help="wavenumbers, evenly spaced (default 25)")
+
+
+def _critical_args(p):
+    _material_only(p)
+    from .critical import N_SCAN, NUBAR_WINDOW
+    g = p.add_argument_group("line of the (h, nubar) plane")
+    g.add_argument("--h", type=float, required=True, help="flow thickness, in grain diameters")
+    g.add_argument("--nubar-window", type=float, nargs=2, default=NUBAR_WINDOW, metavar=("MIN", "MAX"),
+                   help=f"mean densities searched, within the steady-flow domain (default {NUBAR_WINDOW[0]:g} "
+                        f"{NUBAR_WINDOW[1]:g}, figure 4)")
+    g.add_argument("--n-scan", type=int, default=N_SCAN,
+                   help=f"flows scanned before the root finding (default {N_SCAN})")
+    _solver_args(p, nev=2)
 
 
 def build_parser():
     p = argparse.ArgumentParser(prog="granslepc", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"granslepc {__version__}")
     p.add_argument("--scalar", choices=petsc_env.SCALARS, help="PETSc build: real (default) or complex")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--quiet", action="store_true", help="warnings only (no progress lines)")
     sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser = functools.partial(sub.add_parser, parents=[common])
     sub.add_parser("info", help="versions, scalar type and direct solvers")
     _material_args(sub.add_parser("baseflow", help="steady uniform flow (section 3)"))
     sp = sub.add_parser("spectrum", help="rightmost eigenvalues of the transverse modes (section 4)")
     _material_args(sp)
     _spectrum_args(sp)
+    dp = sub.add_parser("dispersion", help="sigma(k) of one flow and its most dangerous mode (figure 5)")
+    _material_args(dp)
+    _dispersion_args(dp)
+    _critical_args(sub.add_parser("critical", help="marginal points along a thickness h (figures 4 and 6)"))
+    sw = sub.add_parser("sweep", help="batch job: dispersion relations over a flow grid and critical searches "
+                                      "(JOB.toml, see granslepc.job); MPI groups split the tasks")
+    sw.add_argument("job_file", help="TOML job file")
+    sw.add_argument("-o", "--output", required=True, help="HDF5 result file (xarray/h5netcdf readable)")
+    sw.add_argument("--resume", action="store_true", help="complete a partial run from its journal OUT.parts")
+    sw.add_argument("--ranks-per-task", type=int, default=1, help="MPI ranks that share one task (default 1)")
+    sw.add_argument("--json", action="store_true", help="print a JSON summary")
     _atlas_args(sub.add_parser("atlas", help="steady-flow atlas over (theta, nu0(0)), existence range, "
                                              "inverted boundary (section 3.2); MPI splits the rows"))
-    pp = sub.add_parser("plot", help="figures 2 and 3 (PNG and PDF) from an atlas file")
-    pp.add_argument("atlas_file", help="HDF5 file written by granslepc atlas")
+    pp = sub.add_parser("plot", help="figures (PNG and PDF) from an atlas file (figures 2, 3) or a sweep file "
+                                     "(figures 4, 5, 6, 11, 12)")
+    pp.add_argument("atlas_file", metavar="FILE", help="HDF5 file written by granslepc atlas or granslepc sweep")
     pp.add_argument("-o", "--output-prefix", help="prefix of the figure files (default: the file name)")
     dp = sub.add_parser("demo", help="the paper's point B (e 0.6, phi 0.05, h 12.8, nubar 0.13, k 0.2)")
     dp.add_argument("-o", "--output-dir", default="demo-output", help="folder for demo.h5 and PNGs")
@@ -206,8 +254,32 @@ def cmd_baseflow(a, petsc_argv):
     return 0
 
 
-def _check_spectrum_args(a, petsc_argv):
+def _check_solver_args(a):
+    from .operator import check_scale
     from .spectrum import check_resolution
+    check_resolution(a.method, a.n, a.order)
+    if a.nev < 1:
+        raise ValueError(f"nev must be >= 1, got {a.nev}")
+    if not (math.isfinite(a.sigma_tol) and a.sigma_tol > 0):
+        raise ValueError(f"sigma-tol must be > 0, got {a.sigma_tol!r}")
+    if a.n_max is not None and a.n_max < a.n:
+        raise ValueError(f"n-max must be >= n = {a.n}, got {a.n_max}")
+    if a.scout_n < 40:
+        raise ValueError(f"scout-n must be >= 40, got {a.scout_n}")
+    check_scale("gravity", a.gravity)
+    check_scale("dissipation", a.dissipation)
+
+
+def _solve_options(a, PETSc) -> tuple:
+    """(dispersion.Problem, keyword arguments of spectrum.compute) of the solver arguments."""
+    from .dispersion import Problem
+    problem = Problem(farfield=a.farfield, real=PETSc.ScalarType().dtype.kind != "c", gravity=a.gravity,
+                      dissipation=a.dissipation)
+    return problem, {"n": a.n, "method": a.method, "order": a.order, "sigma_tol": a.sigma_tol, "n_max": a.n_max,
+                     "scout_n": a.scout_n, "comm": PETSc.COMM_WORLD}
+
+
+def _check_spectrum_args(a, petsc_argv):
     target = _pop_option(petsc_argv, "-eps_target")
     if target is not None:
         a.target = target
@@ -218,15 +290,7 @@ def _check_spectrum_args(a, petsc_argv):
         a.nev = int(complex(nev).real)
     if not (isinstance(a.k, float) and math.isfinite(a.k) and a.k > 0):
         raise ValueError(f"k must be > 0, got {a.k!r}")
-    check_resolution(a.method, a.n, a.order)
-    if a.nev < 1:
-        raise ValueError(f"nev must be >= 1, got {a.nev}")
-    if not (math.isfinite(a.sigma_tol) and a.sigma_tol > 0):
-        raise ValueError(f"sigma-tol must be > 0, got {a.sigma_tol!r}")
-    if a.n_max is not None and a.n_max < a.n:
-        raise ValueError(f"n-max must be >= n = {a.n}, got {a.n_max}")
-    if a.scout_n < 40:
-        raise ValueError(f"scout-n must be >= 40, got {a.scout_n}")
+    _check_solver_args(a)
     a.target = None if a.target is None else parse_sigma(a.target)
     a.near = None if a.near is None else [parse_sigma(s) for s in a.near]
     if a.target is not None and a.near is not None:
@@ -241,15 +305,14 @@ def run_spectrum(a, petsc_argv, material=None, flow=None):
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     material = material or _material(a)
     flow = flow or _baseflow(a, material)
-    real = PETSc.ScalarType().dtype.kind != "c"
-    problem = StabilityProblem(flow, a.k, farfield=a.farfield, real=real)
-    result = spectrum.compute(problem, nev=a.nev, n=a.n, method=a.method, order=a.order, z_max=a.z_max,
-                              z_h=a.z_h, sigma_tol=a.sigma_tol, n_max=a.n_max, near=a.near, target=a.target,
-                              comm=PETSc.COMM_WORLD, scout_n=a.scout_n)
+    problem, solve = _solve_options(a, PETSc)
+    result = spectrum.compute(problem.at(flow, a.k), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
+                              target=a.target, **solve)
     result.info["petsc_options"] = PETSc.Options().getAll()
     result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)
     rank = PETSc.COMM_WORLD.getRank()
-    params = {"k": a.k, "kx": 0.0, "farfield": a.farfield, "method": a.method, "n_first": a.n, "order": a.order}
+    params = {"k": a.k, "kx": 0.0, "farfield": a.farfield, "method": a.method, "n_first": a.n, "order": a.order,
+              "gravity": a.gravity, "dissipation": a.dissipation}
     if a.output and rank == 0:
         from .results import write_spectrum
         write_spectrum(a.output, result, params)
@@ -301,6 +364,91 @@ def cmd_spectrum(a, petsc_argv):
     flow, result, rank = run_spectrum(a, petsc_argv)
     if rank == 0:
         _report(flow, result, a.json)
+    return 0
+
+
+def cmd_dispersion(a, petsc_argv):
+    import numpy as np
+    from . import dispersion
+    _check_solver_args(a)
+    if not (isinstance(a.nk, int) and 1 <= a.nk <= 10000):
+        raise ValueError(f"nk must be in [1, 10000], got {a.nk!r}")
+    if not (math.isfinite(a.k_min) and math.isfinite(a.k_max) and 0 < a.k_min and
+            (a.k_min < a.k_max or (a.nk == 1 and a.k_min == a.k_max))):
+        raise ValueError(f"k-min and k-max must satisfy 0 < k-min < k-max, got {a.k_min!r}, {a.k_max!r}")
+    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    flow = _baseflow(a, _material(a))
+    problem, solve = _solve_options(a, PETSc)
+    d = dispersion.compute(flow, np.linspace(a.k_min, a.k_max, a.nk), nev=a.nev, problem=problem, **solve)
+    if PETSc.COMM_WORLD.getRank() != 0:
+        return 0
+    from .spectrum import KINDS
+    rows = [{"k": float(k), "modes": [{"re": s.real, "im": s.imag, "error": e, "kind": KINDS[c], "n": int(n)}
+                                      for s, e, c, n in zip(d.sigma[i], d.error[i], d.kind[i], d.n[i]) if c >= 0]}
+            for i, k in enumerate(d.k)]
+    summary = {"baseflow": flow.summary(), "dispersion": rows, "most_dangerous": d.most_dangerous, **d.info}
+    if a.json:
+        print(json.dumps(_finite(summary)))
+        return 0
+    print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
+                                    for k, v in flow.summary().items()))
+    print(f"{'k':>10s} {'Re sigma':>14s} {'Im sigma (+-)':>14s} {'error':>9s}  kind")
+    for row in rows:
+        for j, m in enumerate(row["modes"]):
+            print(f"{row['k'] if j == 0 else '':>10} {m['re']:14.8f} {m['im']:14.8f} {m['error']:9.1e}  {m['kind']}")
+    best = d.most_dangerous
+    edge = " (at the end of the k range: the maximum may lie outside it)" if best["at_edge"] else ""
+    print(f"most dangerous: k = {best['k']:.6g}, sigma = {best['re']:.8f} +- {best['im']:.8f} i{edge}")
+    return 0
+
+
+def cmd_critical(a, petsc_argv):
+    from . import critical
+    _check_solver_args(a)
+    lo, hi = a.nubar_window
+    if not (0 <= lo < hi):
+        raise ValueError(f"nubar-window must satisfy 0 <= MIN < MAX, got {lo!r} {hi!r}")
+    if not (isinstance(a.n_scan, int) and 2 <= a.n_scan <= 200):
+        raise ValueError(f"n-scan must be in [2, 200], got {a.n_scan!r}")
+    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    material = _material(a)
+    from .inverse import check_target
+    check_target(a.h, 0.5 * (lo + hi), material)
+    problem, solve = _solve_options(a, PETSc)
+    result = critical.along_thickness(material, a.h, problem, nev=a.nev, n_scan=a.n_scan, window=(lo, hi), **solve)
+    if PETSc.COMM_WORLD.getRank() != 0:
+        return 0
+    summary = result.summary()
+    if a.json:
+        print(json.dumps(_finite(summary)))
+        return 0
+    print(f"h = {a.h:g}: {result.verdict} (steady flows scanned over nubar {result.domain[0]:.4g} to "
+          f"{result.domain[1]:.4g})")
+    for m in result.marginal:
+        print(f"  marginal nubar = {m['nubar']:.6f} (theta = {m['theta_deg']:.6f} deg, nu_wall = {m['nu_wall']:.6g}): "
+              f"k_c = {m['k_c']:.5g}, lambda_c = {m['lambda_c']:.5g} ({m['lambda_c'] / a.h:.3g} h), "
+              f"Im sigma = {m['sigma_im']:.5g}, {m['kind']}, stable {m['stable_side']}")
+    return 0
+
+
+def cmd_sweep(a, petsc_argv):
+    from . import batch, job, sweep
+    work = job.load(a.job_file)
+    _check_output(a.output)
+    comm = sweep.world()
+    size = comm.Get_size() if comm is not None else 1
+    if not (isinstance(a.ranks_per_task, int) and 1 <= a.ranks_per_task <= size and size % a.ranks_per_task == 0):
+        raise ValueError(f"ranks-per-task must divide the {size} MPI rank(s), got {a.ranks_per_task}")
+    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    if (PETSc.ScalarType().dtype.kind == "c") == work.problem.real:
+        from dataclasses import replace
+        work = replace(work, problem=replace(work.problem, real=not work.problem.real))
+    counts = batch.run(work, a.output, comm=comm, ranks_per_task=a.ranks_per_task, resume=a.resume,
+                       provenance={"petsc_options": PETSc.Options().getAll(), "mpi_ranks": size,
+                                   "ranks_per_task": a.ranks_per_task})
+    if counts is not None:
+        summary = {"output": a.output, "tasks": counts}
+        print(json.dumps(summary) if a.json else f"wrote {a.output}: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
     return 0
 
 
@@ -364,16 +512,32 @@ def cmd_atlas(a, petsc_argv):
 def cmd_plot(a, petsc_argv):
     if not os.path.isfile(a.atlas_file):
         raise ValueError(f"atlas file {a.atlas_file!r} does not exist")
-    from .plot import plot_atlas
+    import h5py
+    from .plot import plot_atlas, plot_sweep
     prefix = a.output_prefix or os.path.splitext(a.atlas_file)[0]
     _check_output(prefix)
-    for name in plot_atlas(a.atlas_file, prefix):
+    try:
+        with h5py.File(a.atlas_file, "r") as fh:
+            sweep = fh.attrs.get("title") == "granslepc sweep"
+    except OSError as exc:
+        raise ValueError(f"{a.atlas_file!r} is not an HDF5 file ({exc})") from None
+    for name in (plot_sweep if sweep else plot_atlas)(a.atlas_file, prefix):
         print(f"wrote {name}")
     return 0
 
 
-COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum, "atlas": cmd_atlas,
+COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum, "dispersion": cmd_dispersion,
+            "critical": cmd_critical, "sweep": cmd_sweep, "atlas": cmd_atlas,
             "plot": cmd_plot, "demo": cmd_demo}
+
+
+def _configure_logging(quiet: bool) -> None:
+    """Progress and information on stderr from the first MPI rank only (the launcher's rank variable: no MPI
+    import needed to know it), warnings from every rank."""
+    rank = int(os.environ.get("OMPI_COMM_WORLD_RANK") or os.environ.get("PMI_RANK") or 0)
+    level = logging.WARNING if quiet or rank != 0 else logging.INFO
+    logging.basicConfig(level=level, format=f"granslepc[{rank}] %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("granslepc").setLevel(level)
 
 
 def main(argv=None) -> int:
@@ -381,10 +545,11 @@ def main(argv=None) -> int:
     ours, petsc_argv = _split_petsc(argv)
     parser = build_parser()
     a = parser.parse_args(ours)
+    _configure_logging(a.quiet)
     from .baseflow import NoSteadyFlow
     try:
         return COMMANDS[a.command](a, petsc_argv)
-    except (ValueError, NoSteadyFlow, petsc_env.PetscUnavailable) as exc:
+    except (ValueError, NoSteadyFlow, petsc_env.PetscUnavailable) as exc:  # job.JobError is a ValueError
         print(f"granslepc: error: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:

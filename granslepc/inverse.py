@@ -110,21 +110,25 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
     if not 1e-12 <= tol <= 1e-2:
         raise ValueError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
     if guess is not None:
-        return _solve_from(material, h, nubar, tol, guess, max_iter)
+        return continued(material, h, nubar, guess, tol, max_iter)[0]
     try:
-        return _solve_from(material, h, nubar, tol, _locate(guess_table(material), h, nubar), max_iter)
+        return continued(material, h, nubar, _locate(guess_table(material), h, nubar), tol, max_iter)[0]
     except NoSteadyFlow:
-        return _solve_from(material, h, nubar, tol, refined_guess(material, h, nubar), max_iter)
+        return continued(material, h, nubar, refined_guess(material, h, nubar), tol, max_iter)[0]
 
 
-def _solve_from(material, h, nubar, tol, guess, max_iter):
+def continued(material: Material, h: float, nubar: float, guess, tol: float = 1e-8, max_iter: int = 40,
+              u_guess: float | None = None, jacobian=None) -> tuple:
+    """(flow, Jacobian) from a guess (theta, nu_wall), a slip velocity and the Jacobian of the residual in
+    (theta, log nu_wall) of a neighbouring solution (continuation along a line of the (h, nubar) plane: no
+    finite-difference Jacobian, and few shots per flow)."""
     theta0, nu0 = guess
     x = np.array([theta0, math.log(nu0)])
     try:
-        flow = _flow(material, x, rtol=STAGES[0][0])
+        flow = _flow(material, x, u_guess, rtol=STAGES[0][0])
     except NoSteadyFlow as exc:
         raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
-    J = None
+    J = None if jacobian is None else np.array(jacobian, dtype=float)
     for rtol, stage_tol, steps in STAGES:
         if rtol != STAGES[0][0]:
             flow = _flow(material, x, flow.u_slip, rtol)
@@ -133,7 +137,7 @@ def _solve_from(material, h, nubar, tol, guess, max_iter):
         if not converged:
             break
     else:
-        return flow
+        return flow, J
     raise NoSteadyFlow(f"no steady flow found with h = {h}, nubar = {nubar} (Newton stopped at theta = "
                        f"{x[0]:.6g} deg, nu_wall = {math.exp(x[1]):.6g}: h = {flow.h:.6g}, nubar = {flow.nubar:.6g}); "
                        f"(h, nubar) is probably outside the steady-flow domain for e = {material.e}, "
@@ -248,3 +252,4 @@ def _locate(table, h: float, nubar: float) -> tuple:
     d = np.where(ok, np.hypot((X - target[0]) / scale[0], (Y - target[1]) / scale[1]), np.inf)
     i, j = np.unravel_index(np.argmin(d), d.shape)
     return float(T[i, j]), float(math.exp(N[i, j]))
+

@@ -101,3 +101,64 @@ def _save(fig, stem: str) -> list[str]:
         fig.savefig(name, dpi=120)
     plt.close(fig)
     return out
+
+
+PAPER_POINTS = {"A": (12.8, 0.08), "B": (12.8, 0.13), "C": (12.8, 0.16)}   # figure 4 of the paper
+
+
+def plot_sweep(path: str, prefix: str) -> list[str]:
+    """From a sweep file: the dispersion relations of its flows (figure 5: Re and Im sigma of the rightmost
+    mode against k), and, where it holds critical searches, the marginal curve in the (h, nubar) plane with
+    stationary and propagating marginal modes and the paper's points A, B, C (figures 4, 11, 12) and
+    lambda_c / h against h (figure 6). PNG and PDF."""
+    import matplotlib
+    import numpy as np
+    import xarray as xr
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        title = f"e = {ds.attrs['e']:g}, phi = {ds.attrs['phi']:g}, gravity x{ds.attrs['gravity']:g}, " \
+                f"dissipation x{ds.attrs['dissipation']:g}"
+        if "sigma" in ds:
+            a, b = ds.sigma.dims[:2]
+            fig, (re_ax, im_ax) = plt.subplots(1, 2, figsize=(11, 4.2))
+            for i, x in enumerate(ds[a].values):
+                for j, y in enumerate(ds[b].values):
+                    s = ds.sigma.values[i, j, :, 0]
+                    label = f"{a} = {x:g}, {b} = {y:g}"
+                    re_ax.plot(ds.k.values, s.real, "o-", ms=3, label=label)
+                    im_ax.plot(ds.k.values, np.abs(s.imag), "o-", ms=3, label=label)
+            re_ax.axhline(0, c="k", lw=0.6)
+            for ax, name in ((re_ax, r"Re $\sigma$ / $\sqrt{g/d}$"), (im_ax, r"|Im $\sigma$| / $\sqrt{g/d}$")):
+                ax.set_xlabel(r"$k$ / $d^{-1}$")
+                ax.set_ylabel(name)
+            re_ax.legend(fontsize=7)
+            fig.suptitle(f"rightmost isolated mode ({title})", fontsize=9)
+            written += _save(fig, f"{prefix}-dispersion")
+        if "marginal_nubar" in ds:
+            h = np.repeat(ds.h_critical.values[:, None], ds.sizes["crossing"], axis=1)
+            nubar, stationary = ds.marginal_nubar.values, ds.marginal_stationary.values
+            fig, ax = plt.subplots(figsize=(6.5, 5))
+            for flag, marker, label in ((0, "o", "propagating"), (1, "s", "stationary")):
+                sel = stationary == flag
+                ax.plot(h[sel], nubar[sel], marker, ls="none", label=f"marginal, {label} mode")
+            for name, (ph, pn) in PAPER_POINTS.items():
+                ax.plot(ph, pn, "k+", ms=9)
+                ax.annotate(name, (ph, pn), xytext=(4, 4), textcoords="offset points")
+            ax.set_xlabel(r"$h$ / $d$")
+            ax.set_ylabel(r"$\bar\nu$")
+            ax.set_xlim(0, max(30.0, float(np.nanmax(h)) + 1))
+            ax.set_ylim(0, 0.45)
+            ax.legend(fontsize=8)
+            ax.set_title(f"marginal stability ({title})", fontsize=9)
+            written += _save(fig, f"{prefix}-marginal")
+            fig, ax = plt.subplots(figsize=(6.5, 4.5))
+            ax.plot(h.ravel(), (ds.marginal_lambda_c.values / h).ravel(), "o")
+            ax.set_xlabel(r"$h$ / $d$")
+            ax.set_ylabel(r"$\lambda_c / h$")
+            ax.set_title(f"critical wavelength along the marginal curve ({title})", fontsize=9)
+            written += _save(fig, f"{prefix}-lambda")
+    return written

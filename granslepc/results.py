@@ -1,14 +1,15 @@
 """HDF5 result files with full provenance, written atomically (temporary file, then rename) by rank 0."""
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
-import os
 import sys
 
 import numpy as np
 
 from . import __version__
+from .files import atomic_path
 
 
 def provenance(extra: dict | None = None) -> dict:
@@ -30,24 +31,13 @@ def _attrs(group, values: dict):
         group.attrs[key] = json.dumps(value) if isinstance(value, (dict, list, tuple)) or value is None else value
 
 
-class _atomic:
+@contextlib.contextmanager
+def _atomic(path: str):
     """An h5py.File on a temporary name, renamed to `path` only when the block completes without error."""
-
-    def __init__(self, path: str):
-        self.path, self.tmp = path, f"{path}.tmp-{os.getpid()}"
-
-    def __enter__(self):
-        import h5py
-        self.fh = h5py.File(self.tmp, "w")
-        return self.fh
-
-    def __exit__(self, kind, value, tb):
-        self.fh.close()
-        if kind is None:
-            os.replace(self.tmp, self.path)
-        elif os.path.exists(self.tmp):
-            os.remove(self.tmp)
-        return False
+    import h5py
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as fh:
+            yield fh
 
 
 def write_spectrum(path: str, spectrum, params: dict) -> None:
@@ -123,3 +113,133 @@ def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
             g.attrs["theta_deg"] = profiles["theta_deg"]
             for key in ("z", "nu_wall", "h", "nubar", "nu0", "u0", "T0"):
                 g[key] = profiles[key]
+
+
+SIGMA_UNITS = "sqrt(g/d)"
+
+
+def write_sweep(path: str, job, records: dict, params: dict) -> None:
+    """A sweep's results as one netCDF4-style HDF5 file that xarray opens directly
+    (``xarray.open_dataset(path, engine="h5netcdf")``): sigma (complex), error, kind and n over the flow grid
+    (h, nubar or theta, nu_wall), k and mode; the flows, the most dangerous modes, per-task status and
+    message; the critical searches over h_critical (and crossing); the job file, versions and parameters as
+    attributes. Written atomically (temporary name, then rename)."""
+    import xarray as xr
+    from .batch import STATUS
+    from .spectrum import KINDS
+    data, coords = {}, {}
+    attrs = {"title": "granslepc sweep", "job_toml": job.text,
+             "task_seconds": json.dumps({str(i): r.get("seconds") for i, r in sorted(records.items())}), "status_codes": " ".join(s.replace(" ", "_") for s in STATUS),
+             "conventions_note": "sigma: growth rate + i frequency of exp(sigma t + i k y); Im >= 0 (the conjugate "
+                                 "is the mirror mode)",
+             **{k: (json.dumps(v) if isinstance(v, (dict, list, tuple)) or v is None else v)
+                for k, v in provenance({**params, **dataclasses.asdict(job.material), **job.solver,
+                                        **dataclasses.asdict(job.problem)}).items()}}
+    flow_tasks = [t for t in job.tasks if t.kind == "flow"]
+    if job.grid is not None:
+        (a, xs), (b, ys) = job.grid
+        dims = (a, b)
+        shape = (len(xs), len(ys))
+        coords.update({a: (a, xs, _flow_attrs(a)), b: (b, ys, _flow_attrs(b)),
+                       "k": ("k", job.k, {"units": "1/d", "long_name": "transverse wavenumber"}),
+                       "mode": ("mode", np.arange(job.nev), {"long_name": "mode index, rightmost first"})})
+        nk = len(job.k)
+        sigma = np.full(shape + (nk, job.nev), np.nan + 1j * np.nan)
+        error = np.full(shape + (nk, job.nev), np.nan)
+        kind = np.full(shape + (nk, job.nev), -1, dtype=np.int8)
+        n = np.zeros(shape + (nk, job.nev), dtype=np.int32)
+        status = np.full(shape, -1, dtype=np.int8)
+        message = np.full(shape, "", dtype=object)
+        flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
+        best = {name: np.full(shape, np.nan) for name in ("k_max", "growth_max", "frequency_max")}
+        for t in flow_tasks:
+            at = tuple(t.params["at"])
+            r = records.get(t.index)
+            if r is None:
+                message[at] = "missing: not run"
+                continue
+            status[at] = STATUS.index(r["status"])
+            message[at] = r.get("message", "")
+            if "flow" in r:
+                f = r["flow"]
+                for key, name in (("theta_deg", "theta_deg"), ("nu_wall", "nu_wall_value"), ("h", "h_value"),
+                                  ("nubar", "nubar_value")):
+                    flow_values[name][at] = f[key]
+            if "sigma" in r:
+                pairs = np.array(r["sigma"], dtype=float).reshape(nk, job.nev, 2)
+                sigma[at] = pairs[..., 0] + 1j * pairs[..., 1]
+                error[at] = np.array([np.nan if v is None else v for v in r["error"]]).reshape(nk, job.nev)
+                kind[at] = np.array(r["mode_kind"]).reshape(nk, job.nev)
+                n[at] = np.array(r["n"]).reshape(nk, job.nev)
+                md = r["most_dangerous"]
+                best["k_max"][at], best["growth_max"][at], best["frequency_max"][at] = (
+                    np.nan if md[key] is None else md[key] for key in ("k", "re", "im"))
+        full = dims + ("k", "mode")
+        data["sigma"] = (full, sigma, {"units": SIGMA_UNITS, "long_name": "eigenvalue: growth rate + i frequency"})
+        data["error"] = (full, error, {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)|"})
+        data["kind"] = (full, kind, {"long_name": "mode kind (-1: no mode)", "flag_values": np.arange(-1, len(KINDS), dtype=np.int8),
+                                     "flag_meanings": "none " + " ".join(KINDS)})
+        data["n"] = (full, n, {"long_name": "grid points of the mode's final resolution", "units": "1"})
+        data["status"] = (dims, status, {"long_name": "task status (-1: not run)",
+                                         "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
+                                         "flag_meanings": "missing " + " ".join(s.replace(" ", "_") for s in STATUS)})
+        data["message"] = (dims, message.astype(str), {"long_name": "why a task is not done"})
+        units = {"theta_deg": "degree", "nu_wall_value": "1", "h_value": "d", "nubar_value": "1"}
+        for name, values in flow_values.items():
+            data[name] = (dims, values, {"units": units[name], "long_name": f"base flow {name.replace('_value', '')}"})
+        data["k_max"] = (dims, best["k_max"], {"units": "1/d", "long_name": "k of the most dangerous mode"})
+        data["growth_max"] = (dims, best["growth_max"], {"units": SIGMA_UNITS, "long_name": "max_k Re sigma"})
+        data["frequency_max"] = (dims, best["frequency_max"], {"units": SIGMA_UNITS,
+                                                             "long_name": "|Im sigma| of the most dangerous mode"})
+    crit_tasks = [t for t in job.tasks if t.kind == "critical"]
+    if crit_tasks:
+        hs = np.array([t.params["h"] for t in crit_tasks])
+        crossings = max([len((records.get(t.index) or {}).get("marginal") or []) for t in crit_tasks] + [1])
+        coords["h_critical"] = ("h_critical", hs, {"units": "d", "long_name": "thickness of the critical search"})
+        coords["crossing"] = ("crossing", np.arange(crossings), {"long_name": "marginal point index, by nubar"})
+        fields = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree", "marginal inclination"),
+                  "nu_wall": ("1", "marginal wall density"), "k_c": ("1/d", "critical wavenumber"),
+                  "lambda_c": ("d", "critical wavelength 2 pi / k_c"),
+                  "sigma_im": (SIGMA_UNITS, "frequency of the marginal mode")}
+        values = {name: np.full((hs.size, crossings), np.nan) for name in fields}
+        stationary = np.full((hs.size, crossings), -1, dtype=np.int8)
+        verdict = np.full(hs.size, "missing", dtype=object)
+        cstatus = np.full(hs.size, -1, dtype=np.int8)
+        cmessage = np.full(hs.size, "", dtype=object)
+        for i, t in enumerate(crit_tasks):
+            r = records.get(t.index)
+            if r is None:
+                cmessage[i] = "missing: not run"
+                continue
+            cstatus[i] = STATUS.index(r["status"])
+            cmessage[i] = r.get("message", "")
+            verdict[i] = r.get("verdict", r["status"])
+            for j, m in enumerate(r.get("marginal") or []):
+                for name in fields:
+                    values[name][i, j] = m[name]
+                stationary[i, j] = m["kind"] == "stationary"
+        for name, (unit, long_name) in fields.items():
+            data[f"marginal_{name}"] = (("h_critical", "crossing"), values[name], {"units": unit, "long_name": long_name})
+        data["marginal_stationary"] = (("h_critical", "crossing"), stationary,
+                                       {"long_name": "marginal mode stationary (1) or propagating (0); -1: none",
+                                        "flag_values": np.array([-1, 0, 1], dtype=np.int8),
+                                        "flag_meanings": "none propagating stationary"})
+        data["verdict"] = (("h_critical",), verdict.astype(str), {"long_name": "marginal | stable | unstable | no steady flow"})
+        data["critical_status"] = (("h_critical",), cstatus, {"long_name": "task status (-1: not run)",
+                                                              "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
+                                                              "flag_meanings": "missing " + " ".join(
+                                                                  s.replace(" ", "_") for s in STATUS)})
+        data["critical_message"] = (("h_critical",), cmessage.astype(str), {"long_name": "why a task is not done"})
+        data["critical_scan"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("scan")
+                                                 for t in crit_tasks}), {"long_name": "every flow evaluated (JSON)"})
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
+                    coords={k: xr.Variable(*v) for k, v in coords.items()}, attrs=attrs)
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)
+
+
+def _flow_attrs(name):
+    return {"h": {"units": "d", "long_name": "flow thickness (1 % of the maximum density)"},
+            "nubar": {"units": "1", "long_name": "mean solid fraction over [0, h]"},
+            "theta": {"units": "degree", "long_name": "inclination"},
+            "nu_wall": {"units": "1", "long_name": "solid fraction at the plane nu0(0)"}}[name]

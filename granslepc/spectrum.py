@@ -11,7 +11,8 @@ works in three steps:
 2. refine: SLEPc shift-and-invert at each candidate (a complex target: the isolated mode is nearer than any
    point of the segment) at n and at n / GROWTH; error = |sigma(n) - sigma(n / GROWTH)|;
 3. resolve: while a kept mode's eigenfunction is consistent between the two resolutions (correlation >=
-   EIGENFUNCTION_MATCH) but its error is above sigma_tol |sigma|, n grows by GROWTH, up to n_max.
+   EIGENFUNCTION_MATCH) but its error is above sigma_tol max(|sigma|, sigma_floor), n grows by GROWTH, up to
+   n_max (sigma_floor: a scale below which the error is absolute, e.g. near a stationary marginal mode).
 
 Kinds: physical (error within target), unresolved (consistent eigenfunction, error above target at n_max),
 spurious (the two resolutions disagree), continuum (on the segment, or a motionless density perturbation).
@@ -218,7 +219,7 @@ def _solve_level(setup: _Setup, n: int, targets, per_target: int, options: dict)
     return level
 
 
-def _classify(fine: _Level, coarse: _Level, segment, sigma_tol):
+def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0):
     """(kind, error) of each fine eigenpair against the coarse eigenpair nearest it."""
     out = []
     for i, sigma in enumerate(fine.sigma):
@@ -236,25 +237,28 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol):
             # consistent and located, but not isolated from the segment within its error
             out.append(("continuum", error))
         else:
-            out.append(("physical" if error <= sigma_tol * abs(sigma) + 1e-14 else "unresolved", error))
+            resolved = error <= sigma_tol * max(abs(sigma), sigma_floor) + 1e-14
+            out.append(("physical" if resolved else "unresolved", error))
     return out
 
 
 def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str = "fd", order: int = 8,
             z_max: float | None = None, z_h: float | None = None, sigma_tol: float = SIGMA_TOL,
-            n_max: int | None = None, near=None, target: complex | None = None, scalar: str | None = None,
-            comm=None, direct_solver: str = "mumps", scout_n: int = SCOUT_N) -> Spectrum:
+            sigma_floor: float = 0.0, n_max: int | None = None, near=None, target: complex | None = None,
+            scalar: str | None = None, comm=None, direct_solver: str = "mumps", scout_n: int = SCOUT_N) -> Spectrum:
     """The `nev` rightmost isolated modes (see the module docstring), whatever the sign of Re sigma.
 
     near: points to refine instead of the scout's candidates (continuation); target: one point, the `nev`
     eigenvalues nearest it (no scout); n: first resolution, raised by GROWTH up to n_max (default
-    max(N_MAX, n)) until every kept mode's error is below sigma_tol |sigma|.
+    max(N_MAX, n)) until every kept mode's error is below sigma_tol max(|sigma|, sigma_floor).
     """
     check_resolution(method, n, order)
     if not (isinstance(nev, (int, np.integer)) and nev >= 1):
         raise ValueError(f"nev must be an integer >= 1, got {nev!r}")
     if not (math.isfinite(sigma_tol) and sigma_tol > 0):
         raise ValueError(f"sigma_tol must be > 0, got {sigma_tol!r}")
+    if not (math.isfinite(sigma_floor) and sigma_floor >= 0):
+        raise ValueError(f"sigma_floor must be >= 0, got {sigma_floor!r}")
     n_max = max(N_MAX, n) if n_max is None else n_max
     if n_max < n:
         raise ValueError(f"n_max must be >= n = {n}, got {n_max}")
@@ -272,7 +276,7 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     coarse = _solve_level(setup, _coarse(n), _offset(fine.sigma), 1, options)
     levels, previous = [n], []
     while True:
-        kinds = _classify(fine, coarse, segment, sigma_tol)
+        kinds = _classify(fine, coarse, segment, sigma_tol, sigma_floor)
         kept = sorted((i for i, (kind, _) in enumerate(kinds) if kind in ("physical", "unresolved")),
                       key=lambda i: -fine.sigma[i].real)[:nev + SPARE]
         pending = [i for i in kept[:nev] if kinds[i][0] == "unresolved"
@@ -293,6 +297,7 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
             "all_converged": all(r["all_converged"] for r in reports),
             "iterations_max": max((r.get("iterations", 0) for r in reports), default=0),
             "n": n, "n_coarse": int(coarse.disc.n), "n_levels": levels, "n_max": n_max, "sigma_tol": sigma_tol,
+            "sigma_floor": sigma_floor,
             "method": method, "order": order if method == "fd" else -1, "z_max": setup.z_max, "z_h": setup.z_h,
             "nev": nev, "continuum": [segment[0].real, segment[1].real],
             "found": len(modes), "resolved": sum(m.physical for m in modes)}

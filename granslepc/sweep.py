@@ -1,13 +1,19 @@
-"""Independent tasks split over MPI ranks (mpi4py), with a progress line on rank 0.
+"""Independent tasks split over MPI ranks (mpi4py), with progress on rank 0.
 
-A sweep is a list of tasks and a function of one task returning plain data. Rank r does the tasks
-i = r, r + size, ...; every rank gets all results back, in task order. Without a communicator (or with
-one rank) it runs serially and needs no MPI.
+:func:`run`: a list of tasks and a function of one task returning plain data; rank r does the tasks
+i = r, r + size, ...; every rank gets all results back, in task order (the atlas).
+:func:`dynamic`: tasks of unequal cost handed out one at a time to groups of ranks, each group on its own
+sub-communicator (batch jobs). Without a communicator (or with one rank) both run serially and need no MPI.
 """
 from __future__ import annotations
 
+import logging
 import sys
 import time
+
+import numpy as np
+
+log = logging.getLogger(__name__)
 
 
 def world():
@@ -62,3 +68,87 @@ def mapper(comm=None, progress: bool = True):
     def map_tasks(func, tasks, label="sweep"):
         return run(func, tasks, comm=comm, label=label, progress=progress)
     return map_tasks
+
+
+class _Counter:
+    """Two integers on rank 0 (next task, tasks done) that any rank increments atomically (MPI one-sided
+    fetch-and-add, passive target: rank 0 need not take part)."""
+
+    def __init__(self, comm):
+        from mpi4py import MPI
+        self.MPI = MPI
+        self.win = MPI.Win.Allocate(2 * 8 if comm.Get_rank() == 0 else 0, 8, comm=comm)
+        if comm.Get_rank() == 0:
+            np.frombuffer(self.win.tomemory(), dtype=np.int64)[:] = 0
+        comm.Barrier()
+
+    def add(self, slot: int, value: int = 1) -> int:
+        """The value before adding."""
+        out = np.zeros(1, dtype=np.int64)
+        self.win.Lock(0)
+        self.win.Fetch_and_op(np.array([value], dtype=np.int64), out, 0, target_disp=slot, op=self.MPI.SUM)
+        self.win.Unlock(0)
+        return int(out[0])
+
+    def free(self):
+        self.win.Free()
+
+
+class Progress:
+    """'label: done/total tasks, rate, ETA' lines on logging, at most every `every` seconds."""
+
+    def __init__(self, total: int, label: str, every: float = 2.0):
+        self.total, self.label, self.every = total, label, every
+        self.start = self.last = time.perf_counter()
+
+    def update(self, done: int, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and now - self.last < self.every:
+            return
+        self.last = now
+        elapsed = now - self.start
+        rate = done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - done) / rate if rate > 0 else float("nan")
+        log.info("%s: %d/%d tasks done, %.3g tasks/min, %.0f s elapsed, ETA %.0f s", self.label, done, self.total,
+                 60 * rate, elapsed, eta)
+
+
+def dynamic(func, tasks: list, comm=None, ranks_per_task: int = 1, on_done=None, label: str = "sweep") -> None:
+    """func(task, group) for every task; tasks go one at a time to the next free group of `ranks_per_task`
+    ranks (group: that group's mpi4py sub-communicator, None when serial). on_done(task, result) runs on the
+    group's first rank as each task finishes (e.g. to write it). func must not raise: record failures in its
+    result (a group whose rank raises ends the job rather than leaving the others waiting)."""
+    size = comm.Get_size() if comm is not None else 1
+    if not (isinstance(ranks_per_task, int) and ranks_per_task >= 1 and size % ranks_per_task == 0):
+        raise ValueError(f"ranks-per-task must divide the {size} rank(s), got {ranks_per_task!r}")
+    progress = Progress(len(tasks), label)
+    if size == 1:
+        for count, task in enumerate(tasks, 1):
+            result = func(task, None)
+            if on_done is not None:
+                on_done(task, result)
+            progress.update(count, force=count == len(tasks))
+        return
+    rank = comm.Get_rank()
+    group = comm.Split(rank // ranks_per_task, rank)
+    counter = _Counter(comm)
+    leader = group.Get_rank() == 0
+    try:
+        while True:
+            i = counter.add(0) if leader else None
+            i = group.bcast(i, root=0)
+            if i >= len(tasks):
+                break
+            result = func(tasks[i], group)
+            if leader:
+                if on_done is not None:
+                    on_done(tasks[i], result)
+                done = counter.add(1) + 1
+                if rank == 0:
+                    progress.update(done)
+        comm.Barrier()
+        if rank == 0:
+            progress.update(counter.add(1, 0), force=True)
+    finally:
+        counter.free()
+        group.Free()

@@ -1,0 +1,200 @@
+"""Marginal stability along a flow thickness (paper section 5.1, figures 4, 6, 11 and 12).
+
+At thickness h the steady flows form a line nubar -> (theta, nu0(0)) of the (h, nubar) plane. Along it,
+G(nubar) = max_k Re sigma of the rightmost isolated mode (dispersion.most_dangerous) is scanned on
+`n_scan` mean densities spanning the steady-flow domain at h (from the guess table, clipped to the caller's
+window), and every sign change of G is refined by Brent's method in nubar to NUBAR_TOL. Each evaluation is
+continued from the nearest one already done: the inverse map from its (theta, nu0(0)), slip velocity and
+Jacobian. Scanned flows get their whole dispersion relation over K_H_GRID / h (scouted afresh, so that a
+mode born between two flows is not missed); the root finder's flows get a bounded
+search in log k within K_WINDOW of the nearest unstable point's k (the whole relation where that search ends on
+its bounds).
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from . import dispersion, inverse
+from .baseflow import BaseFlow, NoSteadyFlow
+from .dispersion import Problem
+from .model import Material
+
+log = logging.getLogger(__name__)
+
+K_H_GRID = np.geomspace(0.2, 8.0, 9)   # k h of the fresh dispersion relations (lambda / h from 0.8 to 31)
+K_H_SCOUT = 2.5                        # ... scouted at the grid k nearest this k h (the paper: lambda_c ~ 2.5 h)
+K_WINDOW = 0.35                        # half-width in log k of the continued k-maximisation
+K_SCAN_TOL = 1e-2                      # its accuracy in log k while scanning and root finding (the growth
+                                       # rate at the maximum is second-order in it); k_c is polished to K_RTOL
+NUBAR_TOL = 1e-5                       # absolute accuracy of a marginal nubar
+N_SCAN = 8
+STATIONARY = 1e-6                      # |Im sigma| below which a marginal mode is stationary
+NUBAR_WINDOW = (0.0, 0.4)              # the paper's figure 4
+SIGMA_FLOOR = 0.01                     # eigenvalue errors relative to max(|sigma|, SIGMA_FLOOR): a stationary
+                                       # marginal mode has sigma -> 0
+
+
+@dataclasses.dataclass
+class Point:
+    """One flow of the line: its growth rate max_k Re sigma at k, the rightmost modes there."""
+
+    nubar: float
+    flow: BaseFlow
+    jacobian: object
+    k: float
+    sigma: complex
+    kind: str
+    at_edge: bool
+    modes: list
+
+    @property
+    def growth(self) -> float:
+        return self.sigma.real
+
+
+@dataclasses.dataclass
+class Critical:
+    h: float
+    points: list            # every evaluated Point, in nubar order
+    marginal: list          # {nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind}
+    verdict: str            # marginal | stable | unstable | no steady flow
+    domain: tuple           # (nubar_min, nubar_max) scanned
+
+    def summary(self) -> dict:
+        return {"h": self.h, "verdict": self.verdict, "marginal": self.marginal, "domain": list(self.domain),
+                "scan": [{"nubar": p.nubar, "theta_deg": p.flow.theta_deg, "nu_wall": p.flow.nu_wall, "k": p.k,
+                          "re": p.sigma.real, "im": abs(p.sigma.imag), "kind": p.kind, "at_edge": p.at_edge}
+                         for p in self.points]}
+
+
+def domain(material: Material, h: float, window=NUBAR_WINDOW) -> tuple:
+    """(nubar_min, nubar_max) of the steady flows of thickness h on the guess table (linear interpolation in
+    log h between neighbouring flows of the table), clipped to `window`; NoSteadyFlow where none."""
+    table = inverse.guess_table(material)
+    ok = table.status == 0
+    log_h, nubar = np.log(np.where(ok, table.table["h"], np.nan)), table.table["nubar"]
+    target = math.log(h)
+    found = []
+    for axis in (0, 1):
+        a, b = (np.swapaxes(x, 0, axis) for x in (log_h, nubar))
+        la, lb, na, nb = a[:-1], a[1:], b[:-1], b[1:]
+        cross = np.isfinite(la) & np.isfinite(lb) & ((la - target) * (lb - target) <= 0) & (la != lb)
+        w = (target - la[cross]) / (lb[cross] - la[cross])
+        found.append(na[cross] + w * (nb[cross] - na[cross]))
+    values = np.concatenate(found)
+    if values.size == 0:
+        raise NoSteadyFlow(f"no steady flow of thickness h = {h} on the guess table of {material}")
+    lo, hi = max(values.min(), window[0]), min(values.max(), window[1])
+    if lo >= hi:
+        raise NoSteadyFlow(f"the steady flows of thickness h = {h} (nubar {values.min():.4g} to {values.max():.4g}) "
+                           f"lie outside the window nubar {window}")
+    return float(lo), float(hi)
+
+
+def _scan(flow, problem, nev, solve):
+    """(k, sigma, kind, at_edge, modes) of max_k Re sigma: the whole dispersion relation over K_H_GRID / h,
+    scouted at k h = K_H_SCOUT and continued from there both ways, then its most dangerous mode."""
+    ks = K_H_GRID / flow.h
+    d = dispersion.compute(flow, ks, nev=nev, problem=problem, xatol=K_SCAN_TOL, min_kept=1,
+                           scout_at=int(np.argmin(np.abs(np.log(K_H_GRID / K_H_SCOUT)))), **solve)
+    best = d.most_dangerous
+    sigma = d.best_modes[0].sigma if d.best_modes else complex(best["re"], best["im"])
+    return best["k"], sigma, best["kind"], best["at_edge"], d.best_modes
+
+
+def _local(flow, start, problem, nev, solve, xatol):
+    """(k, sigma, kind, modes) of the maximum of Re sigma over log k within K_WINDOW of start = (k, modes),
+    each evaluation continued from the nearest one; None where it ends on a bound (not a local maximum)."""
+    k0, modes0 = start
+    cache = {math.log(k0): modes0}   # log k -> modes
+
+    def minus_growth(log_k):
+        near = [m.sigma for m in cache[min(cache, key=lambda x: abs(x - log_k))]]
+        modes = dispersion.modes_at(flow, math.exp(log_k), problem, nev, near=near or None, min_kept=1, **solve)
+        cache[log_k] = modes
+        return -modes[0].sigma.real if modes else math.inf
+
+    bounds = (math.log(k0) - K_WINDOW, math.log(k0) + K_WINDOW)
+    log_k = float(minimize_scalar(minus_growth, bounds=bounds, method="bounded", options={"xatol": xatol}).x)
+    if log_k not in cache:
+        minus_growth(log_k)
+    if not cache[log_k] or min(log_k - bounds[0], bounds[1] - log_k) <= 10 * xatol:
+        return None
+    m = cache[log_k][0]
+    return math.exp(log_k), m.sigma, m.kind, cache[log_k]
+
+
+def along_thickness(material: Material, h: float, problem: Problem = Problem(), nev: int = 2,
+                    n_scan: int = N_SCAN, window=NUBAR_WINDOW, **solve) -> Critical:
+    """Every marginal point of the steady flows of thickness h (module docstring); solve: keyword arguments
+    of spectrum.compute (sigma_floor defaults to SIGMA_FLOOR)."""
+    solve = {"sigma_floor": SIGMA_FLOOR, **solve}
+    if not (isinstance(n_scan, int) and n_scan >= 2):
+        raise ValueError(f"n_scan must be an integer >= 2, got {n_scan!r}")
+    inverse.check_target(h, 0.5 * (window[0] + window[1]), material)
+    try:
+        lo, hi = domain(material, h, window)
+    except NoSteadyFlow:
+        return Critical(h, [], [], "no steady flow", (math.nan, math.nan))
+    points: list[Point] = []
+
+    def evaluate(nubar, scan=False):
+        """The Point at nubar; scan: the whole dispersion relation, else a local k-maximisation continued from
+        the nearest unstable point (falling back to the whole relation)."""
+        known = min(points, key=lambda p: abs(p.nubar - nubar)) if points else None
+        if known is not None and known.nubar == nubar:   # brentq starts at the scanned ends
+            return known
+        if known is None:
+            flow, jacobian = inverse.solve(material, h, nubar), None
+        else:
+            flow, jacobian = inverse.continued(material, h, nubar, (known.flow.theta_deg, known.flow.nu_wall),
+                                               u_guess=known.flow.u_slip, jacobian=known.jacobian)
+        local = None
+        if not scan:
+            start = min((p for p in points if not p.at_edge), key=lambda p: abs(p.nubar - nubar), default=None)
+            local = _local(flow, (start.k, start.modes), problem, nev, solve, K_SCAN_TOL) if start else None
+        if local is not None:
+            k, sigma, kind, modes = local
+            point = Point(nubar, flow, jacobian, k, sigma, kind, False, modes)
+        else:
+            k, sigma, kind, at_edge, modes = _scan(flow, problem, nev, solve)
+            point = Point(nubar, flow, jacobian, k, sigma, kind, at_edge, modes)
+        points.append(point)
+        log.info("h = %g, nubar = %.6f: max_k Re sigma = %.6g at k = %.5g (Im %.4g)%s", h, nubar, sigma.real, k,
+                 abs(sigma.imag), " at the end of the k range" if point.at_edge else "")
+        return point
+
+    # inset by 1 % of the range: the domain's ends come from an interpolated table
+    inset = 0.01 * (hi - lo)
+    scan = []
+    for nubar in np.linspace(lo + inset, hi - inset, n_scan):
+        try:
+            scan.append(evaluate(float(nubar), scan=True))
+        except NoSteadyFlow as exc:
+            log.warning("h = %g, nubar = %.4f: %s", h, nubar, exc)
+    marginal = []
+    for a, b in zip(scan, scan[1:]):
+        if (a.growth > 0) == (b.growth > 0):
+            continue
+        root = brentq(lambda x: evaluate(x).growth, a.nubar, b.nubar, xtol=NUBAR_TOL)
+        p = min(points, key=lambda q: abs(q.nubar - root))
+        polished = _local(p.flow, (p.k, p.modes), problem, nev, solve, dispersion.K_RTOL)
+        if polished is not None:
+            p.k, p.sigma, p.kind, p.modes = polished
+        marginal.append({"nubar": root, "theta_deg": p.flow.theta_deg, "nu_wall": p.flow.nu_wall, "k_c": p.k,
+                         "lambda_c": 2 * math.pi / p.k, "sigma_im": abs(p.sigma.imag),
+                         "kind": "stationary" if abs(p.sigma.imag) < STATIONARY else "propagating",
+                         "stable_side": "below" if b.growth > 0 else "above"})
+    if marginal:
+        verdict = "marginal"
+    elif not scan:
+        verdict = "no steady flow"
+    else:
+        verdict = "unstable" if scan[0].growth > 0 else "stable"
+    points.sort(key=lambda p: p.nubar)
+    return Critical(h, points, marginal, verdict, (lo, hi))

@@ -1,0 +1,189 @@
+"""Dispersion relations sigma(k) of one base flow and its most dangerous mode (paper section 5.1, figure 5).
+
+Along the wavenumbers the rightmost isolated modes are followed by continuation: each k refines the previous
+k's modes, extrapolated linearly in k (spectrum.compute with ``near``); the first k, and any k where the
+continuation keeps fewer than `nev` modes, is scouted afresh. The most dangerous mode is the maximum over k of
+Re sigma of the rightmost mode, located by a bounded 1-D optimisation in log k between the neighbours of the
+best grid point, to K_RTOL relative in k (not read off the grid).
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from . import spectrum
+from .baseflow import BaseFlow
+from .operator import StabilityProblem
+
+log = logging.getLogger(__name__)
+
+K_RTOL = 1e-4           # relative accuracy of the most dangerous k
+KIND_CODES = {kind: i for i, kind in enumerate(spectrum.KINDS)}   # kind -> integer flag of the result arrays
+NO_MODE = -1            # flag where fewer than nev modes were found
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """How the stability problem of a flow at a wavenumber is posed: far field, PETSc scalar type, mechanism
+    scales (operator.StabilityProblem)."""
+
+    farfield: str = "exact"
+    real: bool = True
+    gravity: float = 1.0
+    dissipation: float = 1.0
+
+    def at(self, flow: BaseFlow, k: float) -> StabilityProblem:
+        return StabilityProblem(flow, k, farfield=self.farfield, real=self.real, gravity=self.gravity,
+                                dissipation=self.dissipation)
+
+
+@dataclasses.dataclass
+class Dispersion:
+    """sigma (nk, nev) complex (NaN where no mode), error, kind (KIND_CODES, NO_MODE) and n of the rightmost
+    isolated modes at each k, rightmost first; most_dangerous: {k, re, im, error, kind, at_edge}."""
+
+    k: np.ndarray
+    sigma: np.ndarray
+    error: np.ndarray
+    kind: np.ndarray
+    n: np.ndarray
+    most_dangerous: dict
+    info: dict
+    best_modes: list        # the modes at the most dangerous k (continuation of later searches)
+
+
+def _rows(modes, nev):
+    sigma = np.full(nev, np.nan + 1j * np.nan)
+    error = np.full(nev, np.nan)
+    kind = np.full(nev, NO_MODE, dtype=np.int8)
+    n = np.zeros(nev, dtype=np.int32)
+    for i, m in enumerate(modes[:nev]):
+        sigma[i], error[i], kind[i], n[i] = m.sigma, m.error, KIND_CODES[m.kind], m.n
+    return sigma, error, kind, n
+
+
+def _extrapolate(history, k):
+    """Targets at k from the modes at the last two wavenumbers (linear in k, matched by nearest value)."""
+    (k1, modes1) = history[-1]
+    if len(history) < 2:
+        return [m.sigma for m in modes1]
+    k0, modes0 = history[-2]
+    targets = []
+    for m in modes1:
+        if not modes0:
+            targets.append(m.sigma)
+            continue
+        before = min(modes0, key=lambda p: abs(p.sigma - m.sigma)).sigma
+        targets.append(m.sigma + (m.sigma - before) * (k - k1) / (k1 - k0))
+    return targets
+
+
+def modes_at(flow: BaseFlow, k: float, problem: Problem, nev: int, near=None, min_kept: int | None = None,
+             **solve) -> list:
+    """The nev rightmost isolated modes at k: refined from `near` where given and at least min_kept (default
+    nev) of them survive, scouted otherwise."""
+    p = problem.at(flow, k)
+    if near:
+        result = spectrum.compute(p, nev=len(near), near=near, **solve)
+        kept = _distinct(result.modes)
+        if len(kept) >= min(min_kept or nev, len(near)):
+            return kept[:nev]
+        log.debug("continuation kept %d of %d modes at k = %g: scouting", len(kept), len(near), k)
+    return spectrum.compute(p, nev=nev, **solve).modes
+
+
+def _distinct(modes):
+    out = []
+    for m in sorted(modes, key=lambda m: -m.sigma.real):
+        if not any(abs(m.sigma - o.sigma) <= spectrum.SAME * max(abs(o.sigma), 1e-3) for o in out):
+            out.append(m)
+    return out
+
+
+def compute(flow: BaseFlow, ks, nev: int = 2, problem: Problem = Problem(), near=None,
+            optimise: bool = True, xatol: float = K_RTOL, min_kept: int | None = None, scout_at: int = 0,
+            **solve) -> Dispersion:
+    """sigma(k) over the wavenumbers `ks` (increasing) by continuation from ks[scout_at] (scouted) up to the
+    last k and down to the first, and the most dangerous mode.
+
+    near: approximate eigenvalues at each k (one list per k, e.g. a neighbouring flow's sigma rows) instead of
+    the continuation along k; solve: keyword arguments of spectrum.compute (n, method, order, sigma_tol, n_max,
+    scout_n, comm, ...); xatol: accuracy of the most dangerous k (relative); min_kept: modes that must survive a
+    continuation step (default nev) before a fresh scout is paid for.
+    """
+    ks = np.asarray(ks, dtype=float)
+    if ks.ndim != 1 or ks.size < 1 or not np.all(np.isfinite(ks)) or ks.min() <= 0 or np.any(np.diff(ks) <= 0):
+        raise ValueError(f"k must be increasing wavenumbers > 0, got {ks.tolist()!r}")
+    if not (isinstance(nev, (int, np.integer)) and nev >= 1):
+        raise ValueError(f"nev must be an integer >= 1, got {nev!r}")
+    if near is not None and len(near) != ks.size:
+        raise ValueError(f"near must hold one list of eigenvalues per k ({ks.size}), got {len(near)}")
+    if not 0 <= scout_at < ks.size:
+        raise ValueError(f"scout_at must index the {ks.size} wavenumbers, got {scout_at!r}")
+    found = {}
+    for path in (range(scout_at, ks.size), range(scout_at - 1, -1, -1)):
+        trail = [(ks[scout_at], found[scout_at])] if scout_at in found else []
+        for i in path:
+            if i in found:
+                continue
+            k = ks[i]
+            targets = list(near[i]) if near is not None and len(near[i]) else (
+                _extrapolate(trail, k) if trail else None)
+            found[i] = modes_at(flow, k, problem, nev, near=targets, min_kept=min_kept, **solve)
+            trail.append((k, found[i]))
+    history = [(k, found[i]) for i, k in enumerate(ks)]
+    rows = [_rows(modes, nev) for _, modes in history]
+    sigma, error, kind, n = (np.array([r[j] for r in rows]) for j in range(4))
+    best, best_modes = (most_dangerous(flow, ks, history, problem, xatol=xatol, **solve) if optimise
+                        else _grid_best(ks, history))
+    return Dispersion(ks, sigma, error, kind, n, best, {"nev": nev, "farfield": problem.farfield,
+                                                         "gravity": problem.gravity,
+                                                         "dissipation": problem.dissipation}, best_modes)
+
+
+def _record(k, mode, at_edge):
+    if mode is None:
+        return {"k": float(k), "re": math.nan, "im": math.nan, "error": math.nan, "kind": "none",
+                "at_edge": at_edge}
+    return {"k": float(k), "re": mode.sigma.real, "im": abs(mode.sigma.imag), "error": mode.error,
+            "kind": mode.kind, "at_edge": at_edge}
+
+
+def _grid_best(ks, history):
+    growth = [modes[0].sigma.real if modes else -math.inf for _, modes in history]
+    i = int(np.argmax(growth))
+    return _record(ks[i], history[i][1][0] if history[i][1] else None, i in (0, len(ks) - 1)), history[i][1]
+
+
+def most_dangerous(flow: BaseFlow, ks, history, problem: Problem, xatol: float = K_RTOL, **solve) -> tuple:
+    """(record, modes) of max_k Re sigma of the rightmost mode: bounded Brent in log k between the neighbours
+    of the best grid point to xatol in log k, each evaluation continued from the nearest grid point's modes. at_edge
+    where the best grid point is the first or last k (then the value there: the maximum may lie outside the
+    grid)."""
+    growth = [modes[0].sigma.real if modes else -math.inf for _, modes in history]
+    i = int(np.argmax(growth))
+    if not history[i][1] or i in (0, len(ks) - 1) or len(ks) < 3:
+        return _grid_best(ks, history)
+    cache = {}
+
+    def rightmost(log_k):
+        k = math.exp(log_k)
+        j = int(np.argmin(np.abs(np.log(ks) - log_k)))
+        near = [m.sigma for m in history[j][1]]
+        modes = modes_at(flow, k, problem, max(len(near), 1), near=near or None, **solve)
+        cache[log_k] = modes
+        return -modes[0].sigma.real if modes else math.inf
+
+    found = minimize_scalar(rightmost, bounds=(math.log(ks[i - 1]), math.log(ks[i + 1])), method="bounded",
+                            options={"xatol": xatol})
+    log_k = float(found.x)
+    if log_k not in cache:
+        rightmost(log_k)
+    modes = cache[log_k]
+    if not modes or modes[0].sigma.real < growth[i]:   # the optimiser can only improve on the grid
+        return _grid_best(ks, history)
+    return _record(math.exp(log_k), modes[0], False), modes

@@ -1,0 +1,235 @@
+"""Sweep job files (TOML, read with tomllib: data only, no code): what `granslepc sweep JOB.toml` computes.
+
+```toml
+[material]            # optional: the paper's defaults (e 0.6, phi 0.05)
+e = 0.6
+phi = 0.05
+[flows]               # a grid of h x nubar, or of theta x nu_wall (degrees, wall density)
+h = [10.0, 12.8]
+nubar = [0.10, 0.13, 0.16]
+[modes]
+k = [0.1, 0.2, 0.3]   # or {min = 0.05, max = 0.6, n = 12}
+nev = 2
+[critical]            # optional: marginal points along each thickness (figures 4 and 6)
+h = [6.0, 8.0, 12.8]
+nubar_window = [0.02, 0.4]
+n_scan = 8
+[solver]              # optional: spectrum.compute settings
+n = 400
+sigma_tol = 1e-8
+[mechanism]           # optional: the linearised equations only (section 6.1)
+gravity = 1.0
+dissipation = 1.0     # 0: the paper's gamma = 0
+```
+A job needs [flows] with [modes], or [critical], or both. Every task is one flow of the grid (its dispersion
+relation over the k of [modes]) or one thickness of [critical].
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+
+import numpy as np
+
+from . import critical, spectrum
+from .dispersion import Problem
+from .model import Material
+from .operator import check_scale
+
+SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "bulk_viscosity", "paper_typos"},
+            "flows": {"h", "nubar", "theta", "nu_wall"},
+            "modes": {"k", "nev"},
+            "critical": {"h", "nubar_window", "n_scan", "nev"},
+            "solver": {"n", "method", "order", "sigma_tol", "n_max", "scout_n", "farfield"},
+            "mechanism": {"gravity", "dissipation"}}
+MAX_TASKS = 100000
+
+
+class JobError(ValueError):
+    """A job file that cannot be run; the message names the key and what is valid."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    index: int
+    kind: str           # "flow" or "critical"
+    params: dict        # flow: {"h", "nubar"} or {"theta", "nu_wall"} and its grid position "at"; critical: {"h"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    text: str
+    material: Material
+    grid: tuple | None          # (("h", values), ("nubar", values)) or (("theta", ...), ("nu_wall", ...))
+    k: np.ndarray | None
+    nev: int
+    critical_h: tuple
+    nubar_window: tuple
+    n_scan: int
+    critical_nev: int
+    solver: dict
+    problem: Problem
+
+    @property
+    def tasks(self) -> list[Task]:
+        out = []
+        if self.grid is not None:
+            (a, xs), (b, ys) = self.grid
+            for i, x in enumerate(xs):
+                for j, y in enumerate(ys):
+                    out.append(Task(len(out), "flow", {a: float(x), b: float(y), "at": (i, j)}))
+        for i, h in enumerate(self.critical_h):
+            out.append(Task(len(out), "critical", {"h": float(h), "at": (i,)}))
+        return out
+
+
+def _numbers(section, key, value, positive=True, minimum=1):
+    where = f"[{section}] {key}"
+    if isinstance(value, dict):
+        unknown = set(value) - {"min", "max", "n"}
+        if unknown or not {"min", "max", "n"} <= set(value):
+            raise JobError(f"{where} as a table needs exactly min, max and n, got {sorted(value)}")
+        n = value["n"]
+        if not (isinstance(n, int) and n >= 1):
+            raise JobError(f"{where}.n must be an integer >= 1, got {n!r}")
+        lo, hi = (_number(section, f"{key}.{e}", value[e]) for e in ("min", "max"))
+        if not (lo < hi or (n == 1 and lo == hi)):
+            raise JobError(f"{where} needs min < max, got {lo} and {hi}")
+        value = np.linspace(lo, hi, n).tolist()
+    if not isinstance(value, list) or len(value) < minimum:
+        raise JobError(f"{where} must be a list of at least {minimum} number(s) or {{min, max, n}}, got {value!r}")
+    values = [_number(section, key, v) for v in value]
+    if positive and min(values) <= 0:
+        raise JobError(f"{where} must hold numbers > 0, got {value!r}")
+    if len(set(values)) != len(values) or values != sorted(values):
+        raise JobError(f"{where} must be increasing without repeats, got {value!r}")
+    return np.array(values)
+
+
+def _number(section, key, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise JobError(f"[{section}] {key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _integer(section, key, value, lo, hi):
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise JobError(f"[{section}] {key} must be an integer in [{lo}, {hi}], got {value!r}")
+    return value
+
+
+def parse(text: str) -> Job:
+    """The job of a TOML text; JobError naming the section and key of anything invalid."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise JobError(f"the job file is not valid TOML: {exc}") from None
+    for section, value in data.items():
+        if section not in SECTIONS:
+            raise JobError(f"unknown section [{section}]; valid sections: {', '.join(SECTIONS)}")
+        if not isinstance(value, dict):
+            raise JobError(f"[{section}] must be a table")
+        unknown = set(value) - SECTIONS[section]
+        if unknown:
+            raise JobError(f"unknown key(s) {sorted(unknown)} in [{section}]; valid: {sorted(SECTIONS[section])}")
+    try:
+        mat = dict(data.get("material", {}))
+        if "paper_typos" in mat:
+            mat["paper_typos"] = tuple(mat["paper_typos"])
+        material = Material(**mat)
+    except (TypeError, ValueError) as exc:
+        raise JobError(f"[material]: {exc}") from None
+    grid, k, nev = _flows(data, material)
+    crit = data.get("critical", {})
+    critical_h = tuple(_numbers("critical", "h", crit["h"])) if "h" in crit else ()
+    window = tuple(_numbers("critical", "nubar_window", crit.get("nubar_window", list(critical.NUBAR_WINDOW)),
+                            positive=False, minimum=2)) if crit else critical.NUBAR_WINDOW
+    if len(window) != 2 or window[0] < 0:
+        raise JobError(f"[critical] nubar_window must be [min, max] with 0 <= min < max, got {list(window)}")
+    if crit and not critical_h:
+        raise JobError("[critical] needs h, a list of thicknesses")
+    for h in critical_h:
+        if not 1.0 <= h <= 1000.0:
+            raise JobError(f"[critical] h must lie in [1, 1000] grain diameters, got {h}")
+    n_scan = _integer("critical", "n_scan", crit.get("n_scan", critical.N_SCAN), 2, 200)
+    critical_nev = _integer("critical", "nev", crit.get("nev", 2), 1, 20)
+    if grid is None and not critical_h:
+        raise JobError("the job computes nothing: give [flows] with [modes], or [critical] with h")
+    solver, problem = _solver(data)
+    job = Job(text, material, grid, k, nev, critical_h, (float(window[0]), float(window[1])), n_scan, critical_nev,
+              solver, problem)
+    if len(job.tasks) > MAX_TASKS:
+        raise JobError(f"the job has {len(job.tasks)} tasks, more than {MAX_TASKS}: split it")
+    return job
+
+
+def _flows(data, material):
+    flows, modes = data.get("flows"), data.get("modes")
+    if flows is None and modes is None:
+        return None, None, 0
+    if flows is None or modes is None:
+        raise JobError("[flows] and [modes] go together: the flows of the grid and the wavenumbers of each")
+    keys = set(flows)
+    if keys == {"h", "nubar"}:
+        h, nubar = _numbers("flows", "h", flows["h"]), _numbers("flows", "nubar", flows["nubar"])
+        if h.min() < 1.0:
+            raise JobError(f"[flows] h must be >= 1 grain diameter, got {h.min()}")
+        if nubar.max() >= material.nu_m:
+            raise JobError(f"[flows] nubar must be < nu_m = {material.nu_m}, got {nubar.max()}")
+        grid = (("h", h), ("nubar", nubar))
+    elif keys == {"theta", "nu_wall"}:
+        theta, nu_wall = _numbers("flows", "theta", flows["theta"]), _numbers("flows", "nu_wall", flows["nu_wall"])
+        if theta.max() >= 90.0:
+            raise JobError(f"[flows] theta must be in (0, 90) degrees, got {theta.max()}")
+        if nu_wall.max() >= material.nu_m:
+            raise JobError(f"[flows] nu_wall must be < nu_m = {material.nu_m}, got {nu_wall.max()}")
+        grid = (("theta", theta), ("nu_wall", nu_wall))
+    else:
+        raise JobError(f"[flows] needs h and nubar, or theta and nu_wall; got {sorted(keys)}")
+    if "k" not in modes:
+        raise JobError("[modes] needs k: a list of wavenumbers or {min, max, n}")
+    k = _numbers("modes", "k", modes["k"])
+    nev = _integer("modes", "nev", modes.get("nev", 2), 1, 20)
+    return grid, k, nev
+
+
+def _solver(data):
+    s = dict(data.get("solver", {}))
+    farfield = s.pop("farfield", "exact")
+    if farfield not in ("exact", "paper"):
+        raise JobError(f"[solver] farfield must be 'exact' or 'paper', got {farfield!r}")
+    solver = {"n": 400, "method": "fd", "order": 8, "sigma_tol": spectrum.SIGMA_TOL, "n_max": None,
+              "scout_n": spectrum.SCOUT_N}
+    solver.update(s)
+    try:
+        spectrum.check_resolution(solver["method"], solver["n"], solver["order"])
+    except ValueError as exc:
+        raise JobError(f"[solver]: {exc}") from None
+    sigma_tol = _number("solver", "sigma_tol", solver["sigma_tol"])
+    if sigma_tol <= 0:
+        raise JobError(f"[solver] sigma_tol must be > 0, got {sigma_tol}")
+    if solver["n_max"] is not None:
+        _integer("solver", "n_max", solver["n_max"], solver["n"], 10 ** 6)
+    _integer("solver", "scout_n", solver["scout_n"], 40, 2000)
+    mech = data.get("mechanism", {})
+    scales = {}
+    for name in ("gravity", "dissipation"):
+        value = _number("mechanism", name, mech.get(name, 1.0))
+        try:
+            check_scale(name, value)
+        except ValueError as exc:
+            raise JobError(f"[mechanism] {exc}") from None
+        scales[name] = value
+    return solver, Problem(farfield=farfield, **scales)
+
+
+def load(path: str) -> Job:
+    try:
+        with open(path, "rb") as f:
+            text = f.read().decode("utf-8")
+    except OSError as exc:
+        raise JobError(f"cannot read the job file {path!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise JobError(f"the job file {path!r} is not UTF-8 text") from None
+    return parse(text)

@@ -1,0 +1,53 @@
+"""Marginal points along a thickness, against the paper's statements (section 5.1) and checked independently:
+the growth rate max_k Re sigma, computed afresh on either side of the reported root, changes sign there."""
+import math
+
+import pytest
+
+from granslepc import critical, dispersion, inverse
+from granslepc.model import Material
+
+SOLVE = {"n": 300, "sigma_tol": 1e-5}
+
+
+@pytest.fixture(scope="module")
+def thickness_12_8(is_real):
+    return critical.along_thickness(Material(), 12.8, dispersion.Problem(real=is_real), n_scan=2,
+                                    window=(0.06, 0.12), **SOLVE)
+
+
+@pytest.mark.slow
+def test_marginal_point_at_h_12_8_lies_between_the_paper_points_a_and_b(thickness_12_8):
+    """The paper (figures 4 and 5): at h 12.8, nubar 0.08 (A) is stable and 0.13 (B) unstable."""
+    c = thickness_12_8
+    assert c.verdict == "marginal" and len(c.marginal) == 1
+    m = c.marginal[0]
+    assert 0.08 < m["nubar"] < 0.13 and m["stable_side"] == "below"
+    assert m["kind"] == "propagating" and m["sigma_im"] > 0.05
+    assert m["lambda_c"] == pytest.approx(2 * math.pi / m["k_c"], rel=1e-12)
+    flow = inverse.solve(Material(), 12.8, m["nubar"])
+    assert flow.theta_deg == pytest.approx(m["theta_deg"], abs=1e-3)
+
+
+@pytest.mark.slow
+def test_growth_rate_changes_sign_across_the_reported_root(thickness_12_8, is_real):
+    m = thickness_12_8.marginal[0]
+    signs = []
+    for nubar in (m["nubar"] - 2e-3, m["nubar"] + 2e-3):
+        flow = inverse.solve(Material(), 12.8, nubar)
+        d = dispersion.compute(flow, [0.8 * m["k_c"], m["k_c"], 1.25 * m["k_c"]], nev=1,
+                               problem=dispersion.Problem(real=is_real), **SOLVE)
+        signs.append(d.most_dangerous["re"])
+    assert signs[0] < 0 < signs[1], signs
+    # linear in nubar across the root: the root is where the interpolant vanishes, to the search's accuracy
+    assert abs(m["nubar"] - (m["nubar"] - 2e-3 + 4e-3 * -signs[0] / (signs[1] - signs[0]))) < 2e-4
+
+
+def test_bad_scan_is_refused():
+    with pytest.raises(ValueError, match="n_scan must be an integer >= 2"):
+        critical.along_thickness(Material(), 12.8, n_scan=1)
+
+
+def test_domain_at_a_thickness_comes_from_the_guess_table():
+    lo, hi = critical.domain(Material(), 12.8, window=(0.0, 0.4))
+    assert 0.0 < lo < 0.01 and 0.2 < hi < 0.4   # figure 2: at h 12.8 flows from very dilute to nubar ~0.26

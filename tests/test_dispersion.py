@@ -1,0 +1,75 @@
+"""Dispersion relations by continuation against independent single-point solves; the most dangerous mode is
+a maximum; the mechanism switches (section 6.1) act on the linear operator as the paper describes."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import POINT_B, flow
+from granslepc import cli, dispersion, spectrum
+from granslepc.operator import StabilityProblem
+
+
+@pytest.fixture(scope="module")
+def relation(is_real):
+    return dispersion.compute(flow(*POINT_B), [0.1, 0.2, 0.3, 0.4], nev=2,
+                              problem=dispersion.Problem(real=is_real))
+
+
+@pytest.mark.slow
+def test_continuation_equals_independent_scouted_solves(relation, is_real):
+    """Each k's modes, followed from the previous k, are the rightmost isolated modes a fresh scout finds."""
+    for i, k in enumerate(relation.k):
+        fresh = spectrum.compute(StabilityProblem(flow(*POINT_B), k, real=is_real), nev=2)
+        assert len(fresh.modes) == 2 and (relation.kind[i] == dispersion.KIND_CODES["physical"]).all()
+        for got, want in zip(relation.sigma[i], fresh.modes):
+            assert abs(got - want.sigma) <= 1e-8 * abs(want.sigma), (k, got, want.sigma)
+
+
+@pytest.mark.slow
+def test_most_dangerous_mode_is_the_maximum_over_k(relation, is_real):
+    best = relation.most_dangerous
+    assert not best["at_edge"] and best["kind"] == "physical"
+    assert relation.k[0] < best["k"] < relation.k[-1]
+    assert best["re"] >= np.nanmax(relation.sigma[:, 0].real)
+    for factor in (0.99, 1.01):   # Re sigma is below the maximum on either side (to the solve's accuracy)
+        side = spectrum.compute(StabilityProblem(flow(*POINT_B), best["k"] * factor, real=is_real),
+                                near=[complex(best["re"], best["im"])], nev=1).modes[0]
+        assert side.sigma.real < best["re"] - 1e-8
+    # the paper's figure 5 (B): the most dangerous mode is propagating, at a finite k
+    assert best["im"] > 0.05 and 0.15 < best["k"] < 0.35
+
+
+@pytest.mark.slow
+def test_gravity_destabilises_and_dissipation_matters(is_real):
+    """Section 6.1: at point B increasing gravity in the linearised equations increases the growth rate,
+    decreasing it stabilises; gamma = 0 changes the mode (not the base flow)."""
+    base = flow(*POINT_B)
+    default = 0.0589806 + 0.0716661j
+    growth = {}
+    for gravity in (0.5, 1.0, 1.5):
+        p = StabilityProblem(base, 0.2, real=is_real, gravity=gravity)
+        growth[gravity] = spectrum.compute(p, nev=1).modes[0].sigma.real
+    assert growth[0.5] < growth[1.0] < growth[1.5]
+    assert growth[1.0] == pytest.approx(0.0589806, abs=1e-6)   # the default operator (tests/test_spectrum)
+    cold = spectrum.compute(StabilityProblem(base, 0.2, real=is_real, dissipation=0.0), nev=1).modes[0]
+    assert abs(cold.sigma - default) > 1e-3
+
+
+def test_bad_mechanism_scale_is_refused():
+    with pytest.raises(ValueError, match=r"dissipation .* must be in \[0, 100\]"):
+        StabilityProblem(flow(*POINT_B), 0.2, dissipation=-1.0)
+
+
+def test_cli_dispersion_json_and_bad_range(capsys):
+    rc = cli.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.3",
+                   "--k-max", "0.2", "--json"])
+    assert rc == 2 and "k-min and k-max" in capsys.readouterr().err
+    rc = cli.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.2",
+                   "--k-max", "0.3", "--nk", "2", "--nev", "1", "--json", "--quiet"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and [row["k"] for row in out["dispersion"]] == [0.2, 0.3]
+    assert out["dispersion"][0]["modes"][0]["re"] == pytest.approx(0.0589806, abs=1e-6)
+    assert out["most_dangerous"]["at_edge"] and math.isfinite(out["most_dangerous"]["re"])
+

@@ -1,0 +1,127 @@
+"""Batch sweeps: job files refused with the key named; results equal the single-flow dispersion relation;
+xarray opens the file; a 2-rank job killed with SIGKILL and resumed equals an uninterrupted serial run."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import POINT_B, flow
+from granslepc import cli, dispersion, job
+
+JOB = f"""
+[flows]
+theta = [{POINT_B[0]!r}]
+nu_wall = [0.05, {POINT_B[1]!r}]
+[modes]
+k = {{min = 0.15, max = 0.25, n = 3}}
+nev = 2
+[solver]
+sigma_tol = 1e-7
+"""
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[flows]\nh = [10.0]\nnubar = [0.1]\n", r"\[flows\] and \[modes\] go together"),
+    ("[flowz]\nh = 1\n", r"unknown section \[flowz\]"),
+    ("[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2, 0.1]\n", r"\[modes\] k must be increasing"),
+    ("[flows]\nh = [10.0]\nnubar = [0.7]\n[modes]\nk = [0.2]\n", r"\[flows\] nubar must be < nu_m = 0.6"),
+    ("[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2]\nnev = 0\n", r"\[modes\] nev must be an integer in \[1, 20\]"),
+    ("[flows]\nh = [10.0]\ntheta = [20.0]\n[modes]\nk = [0.2]\n", r"\[flows\] needs h and nubar, or theta and nu_wall"),
+    ("[critical]\nh = [0.5]\n", r"\[critical\] h must lie in \[1, 1000\]"),
+    ("[solver]\nn = 10\n[critical]\nh = [8.0]\n", r"\[solver\]: n must be an integer >= 40"),
+    ("[mechanism]\ngravity = -1\n[critical]\nh = [8.0]\n", r"\[mechanism\] gravity"),
+    ("[material]\ne = 2.0\n[critical]\nh = [8.0]\n", r"\[material\]: e"),
+    ("[modes]\nk = [0.1]\nextra = 1\n", r"unknown key\(s\) \['extra'\] in \[modes\]"),
+    ("x = [", r"not valid TOML"),
+])
+def test_bad_job_files_are_refused_naming_the_key(text, message):
+    with pytest.raises(job.JobError, match=message):
+        job.parse(text)
+
+
+def test_bad_job_exits_2_and_writes_nothing(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text("[modes]\nk = [0.1]\n")
+    out = tmp_path / "out.h5"
+    assert cli.main(["sweep", str(path), "-o", str(out)]) == 2
+    assert "[flows] and [modes] go together" in capsys.readouterr().err
+    assert not out.exists() and not os.path.exists(str(out) + ".parts")
+
+
+def test_tasks_cover_the_grid_and_the_thicknesses():
+    work = job.parse(JOB + "[critical]\nh = [6.0, 8.0]\n")
+    kinds = [t.kind for t in work.tasks]
+    assert kinds == ["flow", "flow", "critical", "critical"] and work.k.tolist() == [0.15, 0.2, 0.25]
+    assert [t.params["at"] for t in work.tasks] == [(0, 0), (0, 1), (0,), (1,)]
+
+
+@pytest.mark.slow
+def test_sweep_file_equals_the_dispersion_relation_and_opens_in_xarray(tmp_path, is_real):
+    import xarray as xr
+    path = tmp_path / "job.toml"
+    path.write_text(JOB)
+    out = tmp_path / "out.h5"
+    assert cli.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
+    assert not os.path.exists(str(out) + ".parts")
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    assert ds.sigma.dims == ("theta", "nu_wall", "k", "mode") and ds.sigma.dtype == complex
+    assert ds.sigma.attrs["units"] == "sqrt(g/d)" and ds.k.attrs["units"] == "1/d"
+    assert (ds.status.values == 0).all() and ds.attrs["job_toml"] == JOB
+    want = dispersion.compute(flow(*POINT_B), [0.15, 0.2, 0.25], nev=2, sigma_tol=1e-7,
+                              problem=dispersion.Problem(real=is_real))
+    np.testing.assert_allclose(ds.sigma.values[0, 1], want.sigma, rtol=1e-12)
+    assert ds.k_max.values[0, 1] == pytest.approx(want.most_dangerous["k"], rel=1e-12)
+
+
+def _clean_env():
+    """The environment without the MPI singleton's variables of this (pytest) process: a child mpirun that
+    inherits them takes itself for a rank of this process's job."""
+    return {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
+
+
+def _mpirun():
+    mpirun = shutil.which("mpirun")
+    if mpirun is None:
+        pytest.skip("needs mpirun")
+    cmd = [mpirun, "-n", "2"]
+    if os.geteuid() == 0:
+        cmd.append("--allow-run-as-root")
+    return cmd + ["--oversubscribe", sys.executable, "-m", "granslepc", "sweep"]
+
+
+@pytest.mark.slow
+def test_killed_two_rank_sweep_resumes_to_the_uninterrupted_result(tmp_path):
+    import xarray as xr
+    text = JOB.replace(f"theta = [{POINT_B[0]!r}]", f"theta = [21.0, {POINT_B[0]!r}]")
+    path = tmp_path / "job.toml"
+    path.write_text(text)
+    killed, whole = tmp_path / "killed.h5", tmp_path / "whole.h5"
+    parts = str(killed) + ".parts"
+    proc = subprocess.Popen(_mpirun() + [str(path), "-o", str(killed)], start_new_session=True, env=_clean_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if os.path.isdir(parts) and any(n.startswith("task-") for n in os.listdir(parts)):
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.stderr.read()}"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = [n for n in os.listdir(parts) if n.startswith("task-")]
+    assert 1 <= len(done) < 4 and not killed.exists()
+    again = subprocess.run(_mpirun() + [str(path), "-o", str(killed)], capture_output=True, env=_clean_env())
+    assert again.returncode == 2
+    resumed = subprocess.run(_mpirun() + [str(path), "-o", str(killed), "--resume"], capture_output=True, text=True,
+                             env=_clean_env())
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{4 - len(done)} task(s) of 4 to run" in resumed.stderr
+    assert cli.main(["sweep", str(path), "-o", str(whole), "--quiet"]) == 0
+    a, b = (xr.open_dataset(p, engine="h5netcdf") for p in (killed, whole))
+    assert (a.status.values == 0).all() and (b.status.values == 0).all()
+    np.testing.assert_allclose(a.sigma.values, b.sigma.values, rtol=1e-9)
+    np.testing.assert_allclose(a.k_max.values, b.k_max.values, rtol=1e-7)
