@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import os
 import shutil
 import time
@@ -18,7 +17,7 @@ import traceback
 
 import numpy as np
 
-from . import critical, dispersion, files, inverse, sweep
+from . import critical, dispersion, files, inverse, results, sweep
 from .baseflow import NoSteadyFlow
 from .job import Job, JobError, Task
 
@@ -76,18 +75,8 @@ def execute(job: Job, task: Task, comm) -> dict:
 
 
 def _write_record(output, task, record):
-    text = json.dumps(_finite(record), default=str)
+    text = json.dumps(results.finite(record), default=str)
     files.atomic_write(_task_path(output, task.index), text.encode())
-
-
-def _finite(value):
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
 
 
 def read_journal(output: str) -> dict:
@@ -128,9 +117,8 @@ def run(job: Job, output: str, comm=None, ranks_per_task: int = 1, resume: bool 
                   on_done=lambda task, record: _write_record(output, task, record), label="sweep")
     if comm is not None and comm.Get_rank() != 0:
         return None
-    from .results import write_sweep
     records = read_journal(output)
-    write_sweep(output, job, records, provenance or {})
+    results.write_sweep(output, job, records, provenance or {})
     shutil.rmtree(journal_dir(output))
     return {status: sum(r["status"] == status for r in records.values()) for status in STATUS}
 

@@ -13,7 +13,7 @@ import math
 import os
 import sys
 
-from . import __version__, petsc_env
+from . import __version__, petsc_env, results
 
 PETSC_PREFIXES = ("-eps_", "-st_", "-pc_", "-ksp_", "-mat_", "-log", "-options_", "-malloc", "-info", "-bv_", "-ds_",
                   "-rg_", "-fn_")
@@ -300,7 +300,6 @@ def _check_spectrum_args(a, petsc_argv):
 
 def run_spectrum(a, petsc_argv, material=None, flow=None):
     from . import spectrum
-    from .operator import StabilityProblem
     _check_spectrum_args(a, petsc_argv)
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     material = material or _material(a)
@@ -326,7 +325,7 @@ def _report(flow, result, as_json):
                "rejected": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "n": m.n}
                             for m in result.rejected], **result.info}
     if as_json:
-        print(json.dumps(_finite(summary), default=str))
+        print(json.dumps(results.finite(summary), default=str))
         return
     print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
                                     for k, v in flow.summary().items()))
@@ -347,17 +346,6 @@ def _report(flow, result, as_json):
         print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {m.kind}")
     counts = {kind: sum(m.kind == kind for m in result.rejected) for kind in ("spurious", "continuum")}
     print(f"rejected on the way: {counts['spurious']} spurious, {counts['continuum']} continuum")
-
-
-def _finite(value):
-    """The value with non-finite floats as None (valid JSON: no bare NaN or Infinity)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {key: _finite(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(item) for item in value]
-    return value
 
 
 def cmd_spectrum(a, petsc_argv):
@@ -388,7 +376,7 @@ def cmd_dispersion(a, petsc_argv):
             for i, k in enumerate(d.k)]
     summary = {"baseflow": flow.summary(), "dispersion": rows, "most_dangerous": d.most_dangerous, **d.info}
     if a.json:
-        print(json.dumps(_finite(summary)))
+        print(json.dumps(results.finite(summary)))
         return 0
     print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
                                     for k, v in flow.summary().items()))
@@ -420,7 +408,7 @@ def cmd_critical(a, petsc_argv):
         return 0
     summary = result.summary()
     if a.json:
-        print(json.dumps(_finite(summary)))
+        print(json.dumps(results.finite(summary)))
         return 0
     print(f"h = {a.h:g}: {result.verdict} (steady flows scanned over nubar {result.domain[0]:.4g} to "
           f"{result.domain[1]:.4g})")

@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import math
 import sys
 
 import numpy as np
@@ -24,6 +25,20 @@ def provenance(extra: dict | None = None) -> dict:
         out["slepc_version"] = ".".join(map(str, slepc.Sys.getVersion()))
     out.update(extra or {})
     return out
+
+
+def finite(value, digits: int | None = None):
+    """`value` (nested dicts, lists, tuples) with non-finite floats as None, for JSON (which has no NaN or
+    infinity); floats rounded to `digits` significant digits where given."""
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return None
+        return value if digits is None else float(f"{value:.{digits}g}")
+    if isinstance(value, dict):
+        return {key: finite(item, digits) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite(item, digits) for item in value]
+    return value
 
 
 def _attrs(group, values: dict):
@@ -148,18 +163,12 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         error = np.full(shape + (nk, job.nev), np.nan)
         kind = np.full(shape + (nk, job.nev), -1, dtype=np.int8)
         n = np.zeros(shape + (nk, job.nev), dtype=np.int32)
-        status = np.full(shape, -1, dtype=np.int8)
-        message = np.full(shape, "", dtype=object)
+        status, message = _statuses(flow_tasks, records, shape)
         flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
         best = {name: np.full(shape, np.nan) for name in ("k_max", "growth_max", "frequency_max")}
         for t in flow_tasks:
             at = tuple(t.params["at"])
-            r = records.get(t.index)
-            if r is None:
-                message[at] = "missing: not run"
-                continue
-            status[at] = STATUS.index(r["status"])
-            message[at] = r.get("message", "")
+            r = records.get(t.index, {})
             if "flow" in r:
                 f = r["flow"]
                 for key, name in (("theta_deg", "theta_deg"), ("nu_wall", "nu_wall_value"), ("h", "h_value"),
@@ -204,15 +213,11 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         values = {name: np.full((hs.size, crossings), np.nan) for name in fields}
         stationary = np.full((hs.size, crossings), -1, dtype=np.int8)
         verdict = np.full(hs.size, "missing", dtype=object)
-        cstatus = np.full(hs.size, -1, dtype=np.int8)
-        cmessage = np.full(hs.size, "", dtype=object)
+        cstatus, cmessage = _statuses(crit_tasks, records, hs.shape)
         for i, t in enumerate(crit_tasks):
             r = records.get(t.index)
             if r is None:
-                cmessage[i] = "missing: not run"
                 continue
-            cstatus[i] = STATUS.index(r["status"])
-            cmessage[i] = r.get("message", "")
             verdict[i] = r.get("verdict", r["status"])
             for j, m in enumerate(r.get("marginal") or []):
                 for name in fields:
@@ -236,6 +241,19 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                     coords={k: xr.Variable(*v) for k, v in coords.items()}, attrs=attrs)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)
+
+
+def _statuses(tasks, records, shape):
+    """(status code, message) arrays of `shape` at each task's grid position ("at"); -1: never run."""
+    from .batch import STATUS
+    status = np.full(shape, -1, dtype=np.int8)
+    message = np.full(shape, "missing: not run", dtype=object)
+    for t in tasks:
+        r = records.get(t.index)
+        if r is not None:
+            at = tuple(t.params["at"])
+            status[at], message[at] = STATUS.index(r["status"]), r.get("message", "")
+    return status, message
 
 
 def _flow_attrs(name):

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from granslepc import baseflow, sampled_derivatives as sd, spectrum
+from granslepc import baseflow, results, sampled_derivatives as sd, spectrum
 from granslepc.model import Material
 from granslepc.operator import StabilityProblem
 
@@ -119,17 +119,6 @@ def _public(mode):
     return {name: value for name, value in mode.items() if name != "index"}
 
 
-def _rounded(obj):
-    """obj with floats to DIGITS significant digits and infinite ones as None (JSON has no infinity)."""
-    if isinstance(obj, float):
-        return float(f"{obj:.{DIGITS}g}") if np.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {key: _rounded(value) for key, value in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_rounded(value) for value in obj]
-    return obj
-
-
 def run(ns, confirm_ns):
     rows, configs, z_h_rows = [], [], []
     for case, (theta, nu_wall, ks) in CASES.items():
@@ -184,7 +173,7 @@ def main():
               "paper_setup": {"farfield": PAPER_SETUP[0], "domain": PAPER_SETUP[1]},
               "rows": rows, "configurations": configs, "z_h_check": z_h_rows}
     with open(a.out + ".json", "w") as fh:
-        json.dump(_rounded(result), fh, separators=(",", ":"))
+        json.dump(results.finite(result, DIGITS), fh, separators=(",", ":"))
     with open(a.out + ".md", "w") as fh:
         fh.write(markdown(result))
 

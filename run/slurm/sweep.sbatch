@@ -1,0 +1,26 @@
+#!/bin/bash
+# Slurm template for granslepc batch sweeps (granslepc sweep JOB.toml): copy, adapt the #SBATCH lines, then
+#   sbatch --export=ALL,JOB=run/paper/sweeps/figure4.toml,OUT=figure4.h5 sweep.sbatch
+# --resume starts a fresh run or completes a partial one from its journal OUT.parts, so a job killed at its
+# time limit, preempted or requeued (--requeue) loses only the tasks that were in flight: resubmit it as is.
+#SBATCH --job-name=granslepc-sweep
+#SBATCH --nodes=1
+#SBATCH --ntasks=16
+#SBATCH --cpus-per-task=1
+#SBATCH --time=02:00:00
+#SBATCH --requeue
+#SBATCH --output=granslepc-sweep-%j.out
+##SBATCH --partition=PARTITION          (site-specific: uncomment and fill in)
+##SBATCH --account=ACCOUNT
+set -euo pipefail
+: "${JOB:?set JOB to the job file}" "${OUT:?set OUT to the result file}"
+export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
+export OPENBLAS_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
+unset PYTHONPATH
+
+# One task per rank (a task is one flow's dispersion relation or one thickness's critical search; they are
+# handed out dynamically). For large resolutions give each task several ranks: --ranks-per-task 4.
+srun --mpi=pmix apptainer exec granslepc.sif granslepc sweep "$JOB" -o "$OUT" --resume
+
+# Native install instead of the container:
+#   srun .venv/bin/granslepc sweep "$JOB" -o "$OUT" --resume
