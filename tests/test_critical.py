@@ -51,3 +51,13 @@ def test_bad_scan_is_refused():
 def test_domain_at_a_thickness_comes_from_the_guess_table():
     lo, hi = critical.domain(Material(), 12.8, window=(0.0, 0.4))
     assert 0.0 < lo < 0.01 and 0.2 < hi < 0.4   # figure 2: at h 12.8 flows from very dilute to nubar ~0.26
+
+
+@pytest.mark.slow
+def test_thin_flows_are_stable_over_their_whole_domain(is_real):
+    """The paper: stable for every nubar when h < 7. At h 5, the growth rate is negative at every scanned
+    flow, and its maximum over k sits at the long-wave end (decaying ever more slowly as k -> 0)."""
+    c = critical.along_thickness(Material(), 5.0, dispersion.Problem(real=is_real), n_scan=4,
+                                 window=(0.02, 0.4), **SOLVE)
+    assert c.verdict == "stable" and not c.marginal and len(c.points) == 4
+    assert all(p.growth < 0 for p in c.points)

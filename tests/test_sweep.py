@@ -76,6 +76,14 @@ def test_sweep_file_equals_the_dispersion_relation_and_opens_in_xarray(tmp_path,
                               problem=dispersion.Problem(real=is_real))
     np.testing.assert_allclose(ds.sigma.values[0, 1], want.sigma, rtol=1e-12)
     assert ds.k_max.values[0, 1] == pytest.approx(want.most_dangerous["k"], rel=1e-12)
+    grouped = tmp_path / "grouped.h5"   # one group of 2 ranks sharing each task's distributed solves
+    run = subprocess.run(_mpirun() + [str(path), "-o", str(grouped), "--ranks-per-task", "2"], capture_output=True,
+                         text=True, env=_clean_env())
+    assert run.returncode == 0, run.stderr
+    together = xr.open_dataset(grouped, engine="h5netcdf")
+    np.testing.assert_allclose(together.sigma.values, ds.sigma.values, rtol=1e-9)
+    assert cli.main(["plot", str(out), "-o", str(tmp_path / "fig")]) == 0
+    assert (tmp_path / "fig-dispersion.png").stat().st_size > 10000 and (tmp_path / "fig-dispersion.pdf").exists()
 
 
 def _clean_env():
@@ -125,3 +133,28 @@ def test_killed_two_rank_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     assert (a.status.values == 0).all() and (b.status.values == 0).all()
     np.testing.assert_allclose(a.sigma.values, b.sigma.values, rtol=1e-9)
     np.testing.assert_allclose(a.k_max.values, b.k_max.values, rtol=1e-7)
+
+
+def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path):
+    """The file layout of critical searches: one task done with two crossings, one never run (status -1,
+    message), and the marginal-curve and lambda_c / h figures drawn from it."""
+    import xarray as xr
+
+    from granslepc import results
+    work = job.parse("[critical]\nh = [8.0, 12.8]\n")
+    marginal = [{"nubar": 0.0842, "theta_deg": 20.7, "nu_wall": 0.0797, "k_c": 0.155, "lambda_c": 40.5,
+                 "sigma_im": 0.0775, "kind": "propagating", "stable_side": "below"},
+                {"nubar": 0.25, "theta_deg": 21.7, "nu_wall": 0.05, "k_c": 0.2, "lambda_c": 31.4,
+                 "sigma_im": 0.0, "kind": "stationary", "stable_side": "above"}]
+    records = {1: {"index": 1, "kind": "critical", "status": "done", "verdict": "marginal", "marginal": marginal,
+                   "scan": [], "seconds": 1.0}}
+    out = tmp_path / "crit.h5"
+    results.write_sweep(str(out), work, records, {})
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    assert ds.critical_status.values.tolist() == [-1, 0] and ds.critical_message.values[0] == "missing: not run"
+    assert ds.verdict.values.tolist() == ["missing", "marginal"]
+    np.testing.assert_array_equal(ds.marginal_nubar.values[1], [0.0842, 0.25])
+    assert ds.marginal_stationary.values[1].tolist() == [0, 1] and np.isnan(ds.marginal_nubar.values[0]).all()
+    assert ds.marginal_lambda_c.attrs["units"] == "d"
+    written = cli.main(["plot", str(out), "-o", str(tmp_path / "c")])
+    assert written == 0 and (tmp_path / "c-marginal.png").exists() and (tmp_path / "c-lambda.pdf").exists()
