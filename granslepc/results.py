@@ -212,6 +212,7 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                   "sigma_im": (SIGMA_UNITS, "frequency of the marginal mode")}
         values = {name: np.full((hs.size, crossings), np.nan) for name in fields}
         stationary = np.full((hs.size, crossings), -1, dtype=np.int8)
+        stable_below = np.full((hs.size, crossings), -1, dtype=np.int8)
         verdict = np.full(hs.size, "missing", dtype=object)
         cstatus, cmessage = _statuses(crit_tasks, records, hs.shape)
         for i, t in enumerate(crit_tasks):
@@ -223,12 +224,17 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                 for name in fields:
                     values[name][i, j] = m[name]
                 stationary[i, j] = m["kind"] == "stationary"
+                stable_below[i, j] = m["stable_side"] == "below"
         for name, (unit, long_name) in fields.items():
             data[f"marginal_{name}"] = (("h_critical", "crossing"), values[name], {"units": unit, "long_name": long_name})
         data["marginal_stationary"] = (("h_critical", "crossing"), stationary,
                                        {"long_name": "marginal mode stationary (1) or propagating (0); -1: none",
                                         "flag_values": np.array([-1, 0, 1], dtype=np.int8),
                                         "flag_meanings": "none propagating stationary"})
+        data["marginal_stable_below"] = (("h_critical", "crossing"), stable_below,
+                                         {"long_name": "flows stable below (1) or above (0) the marginal nubar; -1: none",
+                                          "flag_values": np.array([-1, 0, 1], dtype=np.int8),
+                                          "flag_meanings": "none stable_above stable_below"})
         data["verdict"] = (("h_critical",), verdict.astype(str), {"long_name": "marginal | stable | unstable | no steady flow"})
         data["critical_status"] = (("h_critical",), cstatus, {"long_name": "task status (-1: not run)",
                                                               "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),

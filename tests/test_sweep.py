@@ -155,6 +155,18 @@ def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path
     assert ds.verdict.values.tolist() == ["missing", "marginal"]
     np.testing.assert_array_equal(ds.marginal_nubar.values[1], [0.0842, 0.25])
     assert ds.marginal_stationary.values[1].tolist() == [0, 1] and np.isnan(ds.marginal_nubar.values[0]).all()
+    assert ds.marginal_stable_below.values[1].tolist() == [1, 0]
     assert ds.marginal_lambda_c.attrs["units"] == "d"
     written = cli.main(["plot", str(out), "-o", str(tmp_path / "c")])
     assert written == 0 and (tmp_path / "c-marginal.png").exists() and (tmp_path / "c-lambda.pdf").exists()
+
+
+def test_a_task_without_steady_flow_is_recorded_and_the_job_goes_on(tmp_path):
+    import xarray as xr
+    path = tmp_path / "job.toml"
+    path.write_text("[flows]\ntheta = [5.0]\nnu_wall = [0.1]\n[modes]\nk = [0.2]\n")
+    out = tmp_path / "out.h5"
+    assert cli.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    assert ds.status.values.tolist() == [[1]] and "no steady flow at theta = 5" in str(ds.message.values[0, 0])
+    assert np.isnan(ds.sigma.values).all() and (ds.kind.values == -1).all()
