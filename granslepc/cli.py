@@ -11,6 +11,7 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
 
 from . import __version__, petsc_env, results
@@ -528,15 +529,32 @@ def _configure_logging(quiet: bool) -> None:
     logging.getLogger("granslepc").setLevel(level)
 
 
+def _terminated(signum, frame):
+    print("granslepc: terminated by SIGTERM", file=sys.stderr)
+    raise SystemExit(128 + signum)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     ours, petsc_argv = _split_petsc(argv)
     parser = build_parser()
     a = parser.parse_args(ours)
     _configure_logging(a.quiet)
+    # SIGTERM (what batch systems send first) unwinds like Ctrl-C: temporary files are removed on the way out
+    previous = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        return _run(a, petsc_argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(a, petsc_argv) -> int:
     from .baseflow import NoSteadyFlow
     try:
         return COMMANDS[a.command](a, petsc_argv)
+    except KeyboardInterrupt:
+        print("granslepc: interrupted", file=sys.stderr)
+        return 130
     except (ValueError, NoSteadyFlow, petsc_env.PetscUnavailable) as exc:  # job.JobError is a ValueError
         print(f"granslepc: error: {exc}", file=sys.stderr)
         return 2

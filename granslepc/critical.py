@@ -61,7 +61,7 @@ class Point:
 class Critical:
     h: float
     points: list            # every evaluated Point, in nubar order
-    marginal: list          # {nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind}
+    marginal: list          # {nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind, stable_side}
     verdict: str            # marginal | stable | unstable | no steady flow
     domain: tuple           # (nubar_min, nubar_max) scanned
 

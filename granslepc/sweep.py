@@ -133,22 +133,20 @@ def dynamic(func, tasks: list, comm=None, ranks_per_task: int = 1, on_done=None,
     group = comm.Split(rank // ranks_per_task, rank)
     counter = _Counter(comm)
     leader = group.Get_rank() == 0
-    try:
-        while True:
-            i = counter.add(0) if leader else None
-            i = group.bcast(i, root=0)
-            if i >= len(tasks):
-                break
-            result = func(tasks[i], group)
-            if leader:
-                if on_done is not None:
-                    on_done(tasks[i], result)
-                done = counter.add(1) + 1
-                if rank == 0:
-                    progress.update(done)
-        comm.Barrier()
-        if rank == 0:
-            progress.update(counter.add(1, 0), force=True)
-    finally:
-        counter.free()
-        group.Free()
+    while True:
+        i = counter.add(0) if leader else None
+        i = group.bcast(i, root=0)
+        if i >= len(tasks):
+            break
+        result = func(tasks[i], group)
+        if leader:
+            if on_done is not None:
+                on_done(tasks[i], result)
+            done = counter.add(1) + 1
+            if rank == 0:
+                progress.update(done)
+    comm.Barrier()
+    if rank == 0:
+        progress.update(counter.add(1, 0), force=True)
+    counter.free()   # collective: not on an error path, where the other ranks may not get here
+    group.Free()

@@ -170,3 +170,26 @@ def test_a_task_without_steady_flow_is_recorded_and_the_job_goes_on(tmp_path):
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.status.values.tolist() == [[1]] and "no steady flow at theta = 5" in str(ds.message.values[0, 0])
     assert np.isnan(ds.sigma.values).all() and (ds.kind.values == -1).all()
+
+
+@pytest.mark.slow
+def test_sigterm_stops_a_sweep_cleanly_and_resume_completes_it(tmp_path):
+    """SIGTERM (a batch system's first signal): exit 143, no temporary file left, the journal intact."""
+    path = tmp_path / "job.toml"
+    path.write_text(JOB)
+    out = tmp_path / "out.h5"
+    cmd = [sys.executable, "-m", "granslepc", "sweep", str(path), "-o", str(out)]
+    proc = subprocess.Popen(cmd, env=_clean_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    parts = str(out) + ".parts"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if os.path.isdir(parts) and any(n.startswith("task-") for n in os.listdir(parts)):
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, "the sweep ended before the signal"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143 and "terminated by SIGTERM" in err
+    leftovers = [n for n in os.listdir(tmp_path) + os.listdir(parts) if ".tmp-" in n]
+    assert leftovers == [] and not out.exists()
+    assert cli.main(["sweep", str(path), "-o", str(out), "--resume", "--quiet"]) == 0 and out.exists()
