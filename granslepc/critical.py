@@ -35,6 +35,7 @@ NUBAR_TOL = 1e-5                       # absolute accuracy of a marginal nubar
 N_SCAN = 8
 STATIONARY = 1e-6                      # |Im sigma| below which a marginal mode is stationary
 NUBAR_WINDOW = (0.0, 0.4)              # the paper's figure 4
+DOMAIN_BAND = 1.25                     # table flows within this factor of h bound the scanned nubar range
 SIGMA_FLOOR = 0.01                     # eigenvalue errors relative to max(|sigma|, SIGMA_FLOOR): a stationary
                                        # marginal mode has sigma -> 0
 
@@ -64,17 +65,22 @@ class Critical:
     marginal: list          # {nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind, stable_side}
     verdict: str            # marginal | stable | unstable | no steady flow
     domain: tuple           # (nubar_min, nubar_max) scanned
+    skipped: list           # scanned nubar where the inverse map found no steady flow
 
     def summary(self) -> dict:
         return {"h": self.h, "verdict": self.verdict, "marginal": self.marginal, "domain": list(self.domain),
+                "skipped": self.skipped,
                 "scan": [{"nubar": p.nubar, "theta_deg": p.flow.theta_deg, "nu_wall": p.flow.nu_wall, "k": p.k,
                           "re": p.sigma.real, "im": abs(p.sigma.imag), "kind": p.kind, "at_edge": p.at_edge}
                          for p in self.points]}
 
 
 def domain(material: Material, h: float, window=NUBAR_WINDOW) -> tuple:
-    """(nubar_min, nubar_max) of the steady flows of thickness h on the guess table (linear interpolation in
-    log h between neighbouring flows of the table), clipped to `window`; NoSteadyFlow where none."""
+    """(nubar_min, nubar_max) scanned at thickness h: from the thinnest flow of thickness h on the guess table
+    (interpolated linearly in log h between neighbouring flows of the table, or the table's own flows within a
+    factor DOMAIN_BAND of h) to the top of `window`. The table is too coarse to bound the dense side (thick
+    dense flows occupy a sliver of angle, docs/inverse-map.md): scanned flows beyond the true domain are
+    skipped when the inverse map finds none. NoSteadyFlow where the table has no flow near h."""
     table = inverse.guess_table(material)
     ok = table.status == 0
     log_h, nubar = np.log(np.where(ok, table.table["h"], np.nan)), table.table["nubar"]
@@ -86,14 +92,15 @@ def domain(material: Material, h: float, window=NUBAR_WINDOW) -> tuple:
         cross = np.isfinite(la) & np.isfinite(lb) & ((la - target) * (lb - target) <= 0) & (la != lb)
         w = (target - la[cross]) / (lb[cross] - la[cross])
         found.append(na[cross] + w * (nb[cross] - na[cross]))
-    values = np.concatenate(found)
+    near = ok & (np.abs(log_h - target) <= math.log(DOMAIN_BAND))
+    values = np.concatenate(found + [nubar[near]])
     if values.size == 0:
         raise NoSteadyFlow(f"no steady flow of thickness h = {h} on the guess table of {material}")
-    lo, hi = max(values.min(), window[0]), min(values.max(), window[1])
-    if lo >= hi:
-        raise NoSteadyFlow(f"the steady flows of thickness h = {h} (nubar {values.min():.4g} to {values.max():.4g}) "
-                           f"lie outside the window nubar {window}")
-    return float(lo), float(hi)
+    lo = max(float(values.min()), window[0])
+    if lo >= window[1]:
+        raise NoSteadyFlow(f"the steady flows of thickness h = {h} (nubar from {values.min():.4g}) lie above the "
+                           f"window nubar {window}")
+    return lo, float(window[1])
 
 
 def _scan(flow, problem, nev, solve):
@@ -140,7 +147,7 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
     try:
         lo, hi = domain(material, h, window)
     except NoSteadyFlow:
-        return Critical(h, [], [], "no steady flow", (math.nan, math.nan))
+        return Critical(h, [], [], "no steady flow", (math.nan, math.nan), [])
     points: list[Point] = []
 
     def evaluate(nubar, scan=False):
@@ -169,14 +176,15 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
                  abs(sigma.imag), " at the end of the k range" if point.at_edge else "")
         return point
 
-    # inset by 1 % of the range: the domain's ends come from an interpolated table
+    # inset by 1 % of the range: the lower end comes from an interpolated table
     inset = 0.01 * (hi - lo)
-    scan = []
+    scan, skipped = [], []
     for nubar in np.linspace(lo + inset, hi - inset, n_scan):
         try:
             scan.append(evaluate(float(nubar), scan=True))
         except NoSteadyFlow as exc:
-            log.warning("h = %g, nubar = %.4f: %s", h, nubar, exc)
+            log.info("h = %g, nubar = %.4f skipped: %s", h, nubar, exc)
+            skipped.append(float(nubar))
     marginal = []
     for a, b in zip(scan, scan[1:]):
         if (a.growth > 0) == (b.growth > 0):
@@ -197,4 +205,4 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
     else:
         verdict = "unstable" if scan[0].growth > 0 else "stable"
     points.sort(key=lambda p: p.nubar)
-    return Critical(h, points, marginal, verdict, (lo, hi))
+    return Critical(h, points, marginal, verdict, (lo, hi), skipped)

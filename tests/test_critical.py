@@ -48,9 +48,13 @@ def test_bad_scan_is_refused():
         critical.along_thickness(Material(), 12.8, n_scan=1)
 
 
-def test_domain_at_a_thickness_comes_from_the_guess_table():
-    lo, hi = critical.domain(Material(), 12.8, window=(0.0, 0.4))
-    assert 0.0 < lo < 0.01 and 0.2 < hi < 0.4   # figure 2: at h 12.8 flows from very dilute to nubar ~0.26
+def test_domain_at_a_thickness_starts_at_its_most_dilute_flow():
+    """Figure 2 / docs/inverse-map.md: at h 12.8 the flows reach nubar 0.003 (and above 0.3); at h 3 the most
+    dilute one has nubar ~0.01 (0.02 is at 17.8 deg, nu0(0) 0.079)."""
+    assert critical.domain(Material(), 12.8, window=(0.0, 0.4)) == (pytest.approx(0.002, abs=0.0015), 0.4)
+    lo, hi = critical.domain(Material(), 3.0, window=(0.0, 0.4))
+    assert 0.005 < lo < 0.02 and hi == 0.4
+    assert critical.domain(Material(), 3.0, window=(0.05, 0.3)) == (0.05, 0.3)
 
 
 @pytest.mark.slow
