@@ -20,6 +20,7 @@ test what its code may have carried (docs/paper-typos.md); () is the physics.
 from __future__ import annotations
 
 import functools
+import typing
 
 import numpy as np
 import sympy as sp
@@ -154,26 +155,24 @@ def _linearised_equations(typos):
     return rows
 
 
-def _coefficients(exprs, orders, typos=()):
-    """Matrices C_n[i, j] = coefficient of d^n X^_j / dz^n in row i."""
+def coefficients(exprs, orders, substitute):
+    """Matrices C_n[i, j] = coefficient of d^n X^_j / dz^n in row i, the base fields (and their derivatives)
+    replaced by substitute(expr)."""
     jets = [[sp.Symbol(f"X{n}_{j}") for j in range(5)] for n in range(3)]
     replace = {}
     for j, hat in enumerate(_HATS):
         replace[sp.Derivative(hat, (g.z, 2))] = jets[2][j]
         replace[sp.Derivative(hat, g.z)] = jets[1][j]
-    mats = []
-    rows = [sp.expand(_eliminate_base_derivatives(expr.xreplace(replace).xreplace(
-        {hat: jets[0][j] for j, hat in enumerate(_HATS)}), typos)) for expr in exprs]
-    for n in orders:
-        mats.append(sp.Matrix(len(rows), 5, lambda i, j: rows[i].coeff(jets[n][j])))
-    return mats
+    rows = [sp.expand(substitute(expr.xreplace(replace).xreplace({hat: jets[0][j] for j, hat in enumerate(_HATS)})))
+            for expr in exprs]
+    return [sp.Matrix(len(rows), 5, lambda i, j: rows[i].coeff(jets[n][j])) for n in orders]
 
 
-@functools.lru_cache(maxsize=None)
-def operator_matrices(real: bool = True, typos: tuple = ()) -> dict:
-    """Sympy 5x5 L, M, NA, NB (eq 4.3) and 4x5 Q, R (eq 4.4, rows in governing.WALL_CONDITIONS order)."""
-    L, M, N = _coefficients(_linearised_equations(typos), (2, 1, 0), typos)
-    Q, R = _coefficients(_linearise(g.wall_conditions), (1, 0), typos)
+def pencil(substitute, real: bool, typos: tuple = ()) -> dict:
+    """Sympy 5x5 L, M, NA, NB (eq 4.3) and 4x5 Q, R (eq 4.4, rows in governing.WALL_CONDITIONS order), the
+    base fields replaced by substitute(expr); real: the kx = 0 form after v^ = i v~ (y-rows times -i)."""
+    L, M, N = coefficients(_linearised_equations(typos), (2, 1, 0), substitute)
+    Q, R = coefficients(_linearise(g.wall_conditions), (1, 0), substitute)
     if L.has(sigma) or M.has(sigma):
         raise AssertionError("sigma multiplies a z-derivative: the problem is not of the form A x = sigma B x")
     NB = N.diff(sigma)
@@ -187,26 +186,49 @@ def operator_matrices(real: bool = True, typos: tuple = ()) -> dict:
     return mats
 
 
+@functools.lru_cache(maxsize=None)
+def operator_matrices(real: bool = True, typos: tuple = ()) -> dict:
+    """The pencil of eqs (4.3)-(4.4) with every base-flow derivative eliminated through the ODEs."""
+    return pencil(lambda expr: _eliminate_base_derivatives(expr, typos), real, typos)
+
+
 def expr_nonzero(expr) -> bool:
     return not (expr == 0 or expr.is_zero is True)
 
 
-def numeric_operator(real: bool = True, typos: tuple = ()):
-    """Compiled coefficient functions (generated once, cached: see codegen): (fn, [(name, i, j)], shapes)."""
+class Compiled(typing.NamedTuple):
+    """A compiled set of matrices: fn(*leading, *F_SYMBOLS, *PARAMETERS) returns the non-zero entries keys
+    [(matrix, i, j)] of matrices of the given shapes; leading: the names of the leading arguments."""
+
+    fn: object
+    keys: list
+    shapes: dict
+    leading: tuple
+
+
+def compile_matrices(name: str, variant, matrices_of, leading) -> Compiled:
+    """The non-zero entries of the sympy matrices that matrices_of() returns, compiled (codegen: generated
+    once, cached); leading: the leading argument symbols, or a function of the matrices giving them."""
+    def build():
+        matrices = matrices_of()
+        entries = [(key, i, j, expr) for key, m in matrices.items()
+                   for i in range(m.rows) for j in range(m.cols) if expr_nonzero(expr := m[i, j])]
+        first = tuple(leading(matrices) if callable(leading) else leading)
+        meta = {"keys": [(key, i, j) for key, i, j, _ in entries],
+                "shapes": {key: tuple(m.shape) for key, m in matrices.items()}, "leading": [str(a) for a in first]}
+        return first + F_SYMBOLS + PARAMETERS, [to_symbols(expr) for *_, expr in entries], meta
+    fn, meta = codegen.compiled(name, variant, build)
+    return Compiled(fn, meta["keys"], meta["shapes"], tuple(meta["leading"]))
+
+
+def numeric_operator(real: bool = True, typos: tuple = ()) -> Compiled:
+    """The compiled coefficients of operator_matrices, with the state (nu0, u0, T0, T0') leading."""
     return _numeric_operator(real, typos)
 
 
 @functools.lru_cache(maxsize=None)
 def _numeric_operator(real, typos):
-    def build():
-        matrices = operator_matrices(real, typos)
-        entries = [(name, i, j, expr) for name, m in matrices.items()
-                   for i in range(m.rows) for j in range(m.cols) if expr_nonzero(expr := m[i, j])]
-        meta = {"keys": [(name, i, j) for name, i, j, _ in entries],
-                "shapes": {name: tuple(m.shape) for name, m in matrices.items()}}
-        return STATE + F_SYMBOLS + PARAMETERS, [to_symbols(expr) for *_, expr in entries], meta
-    fn, meta = codegen.compiled("operator", (real, typos), build)
-    return fn, meta["keys"], meta["shapes"]
+    return compile_matrices("operator", (real, typos), lambda: operator_matrices(real, typos), STATE)
 
 
 @functools.lru_cache(maxsize=None)
@@ -224,9 +246,14 @@ def evaluate_operator(state, fvals, params, real: bool = True, typos: tuple = ()
     state: (nu0, u0, T0, dT0) arrays of one shape; fvals: model.constitutive(...) dict at nu0;
     params: (theta, e, e_w, phi, k, kx, gravity_scale, dissipation_scale).
     """
-    fn, keys, shapes = numeric_operator(real, typos)
-    npts = np.shape(state[0])
-    values = fn(*state, *_flatten(fvals), *params)
+    return evaluate_compiled(numeric_operator(real, typos), state, fvals, params, real)
+
+
+def evaluate_compiled(compiled, leading, fvals, params, real: bool) -> dict:
+    """The arrays name -> (npts, rows, 5) of compile_matrices' function at leading arguments of one shape."""
+    fn, keys, shapes, _ = compiled
+    npts = np.shape(leading[0])
+    values = fn(*leading, *_flatten(fvals), *params)
     dtype = float if real else complex
     out = {name: np.zeros(npts + shape, dtype=dtype) for name, shape in shapes.items()}
     for (name, i, j), value in zip(keys, values):

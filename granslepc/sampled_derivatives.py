@@ -54,29 +54,10 @@ def _to_inputs(expr):
     return expr.xreplace({f: BASE_FIELDS[name] for name, f in _FUNCTIONS.items()})
 
 
-def _coefficients(exprs, orders):
-    """lin._coefficients without the elimination of the base-flow derivatives: C_n[i, j] = coefficient of
-    d^n X^_j / dz^n in row i, with the base-flow derivatives kept as input symbols."""
-    jets = [[sp.Symbol(f"X{n}_{j}") for j in range(5)] for n in range(3)]
-    replace = {sp.Derivative(hat, (g.z, n)): jets[n][j] for j, hat in enumerate(lin._HATS) for n in (1, 2)}
-    rows = [sp.expand(_to_inputs(expr.xreplace(replace).xreplace({hat: jets[0][j] for j, hat in enumerate(lin._HATS)})))
-            for expr in exprs]
-    return [sp.Matrix(len(rows), 5, lambda i, j: rows[i].coeff(jets[n][j])) for n in orders]
-
-
 @functools.lru_cache(maxsize=None)
 def operator_matrices(real: bool = True, typos: tuple = ()) -> dict:
     """Sympy L, M, NA, NB (eq 4.3) and Q, R (eq 4.4) as in lin.operator_matrices, base-flow derivatives kept."""
-    L, M, N = _coefficients(lin._linearised_equations(typos), (2, 1, 0))
-    Q, R = _coefficients(lin._linearise(g.wall_conditions), (1, 0))
-    NB = N.diff(lin.sigma)
-    mats = {"L": L, "M": M, "NA": (N - lin.sigma * NB).applyfunc(sp.expand), "NB": NB, "Q": Q, "R": R}
-    if not real:
-        return mats
-    col = sp.diag(1, 1, sp.I, 1, 1)     # v^ = i v~, the y-rows times -i (see linearization)
-    rows5, rows4 = sp.diag(1, 1, -sp.I, 1, 1), sp.diag(1, 1, -sp.I, 1)
-    return {name: ((rows5 if m.rows == 5 else rows4) * m * col).applyfunc(sp.expand).subs(lin.kx, 0)
-            for name, m in mats.items()}
+    return lin.pencil(_to_inputs, real, typos)
 
 
 @functools.lru_cache(maxsize=None)
@@ -87,39 +68,27 @@ def _source_hash() -> str:
 
 
 @functools.lru_cache(maxsize=None)
-def numeric_operator(real: bool = True, typos: tuple = ()):
-    """(fn, [(name, i, j)], shapes, derivative names): compiled coefficients with arguments (nu0, u0, T0,
-    *derivatives, *f_i_k, *lin.PARAMETERS); the derivatives are those the derivation contains."""
-    def build():
-        matrices = operator_matrices(real, typos)
-        entries = [(name, i, j, expr) for name, m in matrices.items()
-                   for i in range(m.rows) for j in range(m.cols) if lin.expr_nonzero(expr := m[i, j])]
-        found = set().union(*(expr.free_symbols for *_, expr in entries))
+def numeric_operator(real: bool = True, typos: tuple = ()) -> lin.Compiled:
+    """The compiled coefficients with arguments (nu0, u0, T0, *derivatives, *f_i_k, *lin.PARAMETERS); the
+    derivatives are those the derivation contains."""
+    def leading(matrices):
+        found = set().union(*(m.free_symbols for m in matrices.values()))
         derivs = sorted(str(s) for s in _derivative_symbols().values() if s in found)
-        meta = {"keys": [(name, i, j) for name, i, j, _ in entries],
-                "shapes": {name: tuple(m.shape) for name, m in matrices.items()}, "derivatives": derivs}
-        args = tuple(BASE_FIELDS.values()) + tuple(map(sp.Symbol, derivs)) + lin.F_SYMBOLS + lin.PARAMETERS
-        return args, [lin.to_symbols(expr) for *_, expr in entries], meta
-    fn, meta = codegen.compiled("operator_sampled", (real, typos, _source_hash()), build)
-    return fn, meta["keys"], meta["shapes"], tuple(meta["derivatives"])
+        return tuple(BASE_FIELDS.values()) + tuple(map(sp.Symbol, derivs))
+    return lin.compile_matrices("operator_sampled", (real, typos, _source_hash()),
+                                lambda: operator_matrices(real, typos), leading)
 
 
 def required_derivatives(real: bool = True, typos: tuple = ()) -> tuple:
     """Names d<order>_<field> of the base-flow derivatives the linearised equations contain."""
-    return numeric_operator(real, typos)[3]
+    return numeric_operator(real, typos).leading[len(BASE_FIELDS):]
 
 
 def evaluate(values: dict, fvals: dict, params, real: bool = True, typos: tuple = ()) -> dict:
     """Coefficient arrays name -> (npts, rows, 5) like lin.evaluate_operator, from `values`: arrays nu0, u0, T0
     and every name of required_derivatives; fvals: model.constitutive at nu0; params: lin.PARAMETERS' values."""
-    fn, keys, shapes, derivs = numeric_operator(real, typos)
-    npts = np.shape(values["nu0"])
-    args = [values[name] for name in (*BASE_FIELDS, *derivs)]
-    out = {name: np.zeros(npts + shape, dtype=float if real else complex) for name, shape in shapes.items()}
-    for (name, i, j), value in zip(keys, fn(*args, *lin._flatten(fvals), *params)):
-        value = np.broadcast_to(value, npts)
-        out[name][..., i, j] = value.real if real else value
-    return out
+    compiled = numeric_operator(real, typos)
+    return lin.evaluate_compiled(compiled, [values[name] for name in compiled.leading], fvals, params, real)
 
 
 @functools.lru_cache(maxsize=None)

@@ -11,10 +11,10 @@ from granslepc import linearization as lin
 def test_cached_operator_equals_fresh_derivation(tmp_path, monkeypatch, real):
     monkeypatch.setenv("GRANSLEPC_CACHE_DIR", str(tmp_path))
     lin._numeric_operator.cache_clear()
-    fn, keys, shapes = lin.numeric_operator(real)          # derives and writes the cache
+    fn, keys, shapes, _ = lin.numeric_operator(real)          # derives and writes the cache
     assert len(list(tmp_path.glob(f"operator-{codegen.equations_hash()}-*.py"))) == 1
     lin._numeric_operator.cache_clear()
-    cached, cached_keys, cached_shapes = lin.numeric_operator(real)   # loads it
+    cached, cached_keys, cached_shapes, _ = lin.numeric_operator(real)   # loads it
     lin._numeric_operator.cache_clear()
     assert cached_keys == keys and cached_shapes == shapes
     mats = lin.operator_matrices(real)
