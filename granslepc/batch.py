@@ -111,7 +111,7 @@ def run(job: Job, output: str, comm=None, ranks_per_task: int = 1, resume: bool 
         provenance: dict | None = None) -> dict | None:
     """Run the job's remaining tasks over the ranks of `comm` and write OUT (rank 0); rank 0 returns the
     counts of the tasks' statuses, the other ranks None."""
-    todo = sweep.on_root(lambda: prepare(job, output, resume), comm)
+    todo = sorted(sweep.on_root(lambda: prepare(job, output, resume), comm), key=_expected_cost, reverse=True)
     log.info("%d task(s) of %d to run", len(todo), len(job.tasks))
     sweep.dynamic(lambda task, group: execute(job, task, _petsc_comm(group)), todo, comm, ranks_per_task,
                   on_done=lambda task, record: _write_record(output, task, record), label="sweep")
@@ -121,6 +121,12 @@ def run(job: Job, output: str, comm=None, ranks_per_task: int = 1, resume: bool 
     results.write_sweep(output, job, records, provenance or {})
     shutil.rmtree(journal_dir(output))
     return {status: sum(r["status"] == status for r in records.values()) for status in STATUS}
+
+
+def _expected_cost(task: Task) -> float:
+    """A rough cost order, to hand out the longest tasks first (the job then ends with short ones): a
+    critical search costs tens of dispersion relations, and thicker flows cost more."""
+    return (100.0 if task.kind == "critical" else 1.0) * task.params.get("h", 10.0)
 
 
 def _petsc_comm(group):

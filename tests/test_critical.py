@@ -7,7 +7,7 @@ import pytest
 from granslepc import critical, dispersion, inverse
 from granslepc.model import Material
 
-SOLVE = {"n": 300, "sigma_tol": 1e-5}
+SOLVE = {"n": 300, "sigma_tol": 1e-4}   # relative to max(|sigma|, 0.01): 1e-6 absolute at least
 
 
 @pytest.fixture(scope="module")

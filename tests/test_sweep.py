@@ -120,6 +120,12 @@ def test_killed_two_rank_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.stderr.read()}"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
+    for _ in range(100):   # until every process of the job (the ranks too) is gone
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
     done = [n for n in os.listdir(parts) if n.startswith("task-")]
     assert 1 <= len(done) < 4 and not killed.exists()
     again = subprocess.run(_mpirun() + [str(path), "-o", str(killed)], capture_output=True, env=_clean_env())
