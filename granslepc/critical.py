@@ -35,6 +35,7 @@ NUBAR_TOL = 1e-5                       # absolute accuracy of a marginal nubar
 N_SCAN = 8
 STATIONARY = 1e-6                      # |Im sigma| below which a marginal mode is stationary
 NUBAR_WINDOW = (0.0, 0.4)              # the paper's figure 4
+JUMP = 1e-3                            # |G| beside a "root" above this: G jumps there (a mode lost), no crossing
 DOMAIN_BAND = 1.25                     # table flows within this factor of h bound the scanned nubar range
 SIGMA_FLOOR = 0.01                     # eigenvalue errors relative to max(|sigma|, SIGMA_FLOOR): a stationary
                                        # marginal mode has sigma -> 0
@@ -63,13 +64,14 @@ class Critical:
     h: float
     points: list            # every evaluated Point, in nubar order
     marginal: list          # {nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind, stable_side}
-    verdict: str            # marginal | stable | unstable | no steady flow
+    verdict: str            # marginal | stable | unstable | jump | no steady flow
     domain: tuple           # (nubar_min, nubar_max) scanned
     skipped: list           # scanned nubar where the inverse map found no steady flow
+    jumps: list             # sign changes where G jumps (the rightmost mode changes branch): no marginal point
 
     def summary(self) -> dict:
         return {"h": self.h, "verdict": self.verdict, "marginal": self.marginal, "domain": list(self.domain),
-                "skipped": self.skipped,
+                "skipped": self.skipped, "jumps": self.jumps,
                 "scan": [{"nubar": p.nubar, "theta_deg": p.flow.theta_deg, "nu_wall": p.flow.nu_wall, "k": p.k,
                           "re": p.sigma.real, "im": abs(p.sigma.imag), "kind": p.kind, "at_edge": p.at_edge}
                          for p in self.points]}
@@ -147,7 +149,7 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
     try:
         lo, hi = domain(material, h, window)
     except NoSteadyFlow:
-        return Critical(h, [], [], "no steady flow", (math.nan, math.nan), [])
+        return Critical(h, [], [], "no steady flow", (math.nan, math.nan), [], [])
     points: list[Point] = []
 
     def evaluate(nubar, scan=False):
@@ -185,12 +187,19 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
         except NoSteadyFlow as exc:
             log.info("h = %g, nubar = %.4f skipped: %s", h, nubar, exc)
             skipped.append(float(nubar))
-    marginal = []
+    marginal, jumps = [], []
     for a, b in zip(scan, scan[1:]):
         if (a.growth > 0) == (b.growth > 0):
             continue
         root = brentq(lambda x: evaluate(x).growth, a.nubar, b.nubar, xtol=NUBAR_TOL)
         p = min(points, key=lambda q: abs(q.nubar - root))
+        if abs(p.growth) > JUMP:   # at a smooth zero |G| ~ |G'| NUBAR_TOL at the nearest evaluation
+            below = max((q for q in points if q.nubar <= root), key=lambda q: q.nubar)
+            above = min((q for q in points if q.nubar > root), key=lambda q: q.nubar, default=below)
+            log.warning("h = %g: G jumps from %.4g to %.4g across nubar = %.5f: the rightmost mode changes "
+                        "branch, no marginal point", h, below.growth, above.growth, root)
+            jumps.append({"nubar": root, "below": below.growth, "above": above.growth})
+            continue
         polished = _local(p.flow, (p.k, p.modes), problem, nev, solve, dispersion.K_RTOL)
         if polished is not None:
             p.k, p.sigma, p.kind, p.modes = polished
@@ -200,9 +209,11 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
                          "stable_side": "below" if b.growth > 0 else "above"})
     if marginal:
         verdict = "marginal"
+    elif jumps:
+        verdict = "jump"
     elif not scan:
         verdict = "no steady flow"
     else:
         verdict = "unstable" if scan[0].growth > 0 else "stable"
     points.sort(key=lambda p: p.nubar)
-    return Critical(h, points, marginal, verdict, (lo, hi), skipped)
+    return Critical(h, points, marginal, verdict, (lo, hi), skipped, jumps)

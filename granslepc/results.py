@@ -235,7 +235,7 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                                          {"long_name": "flows stable below (1) or above (0) the marginal nubar; -1: none",
                                           "flag_values": np.array([-1, 0, 1], dtype=np.int8),
                                           "flag_meanings": "none stable_above stable_below"})
-        data["verdict"] = (("h_critical",), verdict.astype(str), {"long_name": "marginal | stable | unstable | no steady flow"})
+        data["verdict"] = (("h_critical",), verdict.astype(str), {"long_name": "marginal | stable | unstable | jump | no steady flow"})
         data["critical_status"] = (("h_critical",), cstatus, {"long_name": "task status (-1: not run)",
                                                               "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
                                                               "flag_meanings": "missing " + " ".join(
@@ -243,6 +243,10 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         data["critical_message"] = (("h_critical",), cmessage.astype(str), {"long_name": "why a task is not done"})
         data["critical_scan"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("scan")
                                                  for t in crit_tasks}), {"long_name": "every flow evaluated (JSON)"})
+        data["critical_jumps"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("jumps")
+                                                  for t in crit_tasks}),
+                                  {"long_name": "sign changes of max_k Re sigma that are jumps between mode branches "
+                                                "(no marginal point; JSON)"})
     ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
                     coords={k: xr.Variable(*v) for k, v in coords.items()}, attrs=attrs)
     with atomic_path(path) as tmp:

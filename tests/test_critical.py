@@ -65,3 +65,29 @@ def test_thin_flows_are_stable_over_their_whole_domain(is_real):
                                  window=(0.02, 0.4), **SOLVE)
     assert c.verdict == "stable" and not c.marginal and len(c.points) == 4
     assert all(p.growth < 0 for p in c.points)
+
+
+def test_a_smooth_crossing_is_marginal_and_a_jump_between_branches_is_not(monkeypatch):
+    """The root finding on a synthetic G(nubar): a smooth zero at 0.1 (a marginal point, to NUBAR_TOL) and a
+    jump from +0.01 to -0.5 at 0.3 (the rightmost mode changing branch: reported as a jump, not a root)."""
+    import types
+
+    def growth(nubar):
+        return 0.5 * (nubar - 0.1) if nubar < 0.3 else -0.5
+
+    def fake_flow(nubar):
+        return types.SimpleNamespace(theta_deg=20.0, nu_wall=0.1, u_slip=1.0, h=10.0, nubar=nubar)
+
+    monkeypatch.setattr(critical, "domain", lambda material, h, window: (0.02, 0.4))
+    monkeypatch.setattr(critical.inverse, "solve", lambda material, h, nubar: fake_flow(nubar))
+    monkeypatch.setattr(critical.inverse, "continued",
+                        lambda material, h, nubar, guess, u_guess, jacobian: (fake_flow(nubar), None))
+    monkeypatch.setattr(critical, "_scan", lambda flow, problem, nev, solve:
+                        (0.2, complex(growth(flow.nubar), 0.05), "physical", False, []))
+    monkeypatch.setattr(critical, "_local", lambda flow, start, problem, nev, solve, xatol:
+                        (0.2, complex(growth(flow.nubar), 0.05), "physical", []))
+    c = critical.along_thickness(Material(), 10.0, n_scan=5)
+    assert c.verdict == "marginal" and len(c.marginal) == 1 and len(c.jumps) == 1
+    assert c.marginal[0]["nubar"] == pytest.approx(0.1, abs=critical.NUBAR_TOL)
+    assert c.marginal[0]["stable_side"] == "below" and c.marginal[0]["kind"] == "propagating"
+    assert c.jumps[0]["nubar"] == pytest.approx(0.3, abs=critical.NUBAR_TOL) and c.jumps[0]["above"] == -0.5
