@@ -18,6 +18,7 @@ def relation(is_real):
 
 
 @pytest.mark.slow
+@pytest.mark.scalar
 def test_continuation_equals_independent_scouted_solves(relation, is_real):
     """Each k's modes, followed from the previous k, are the rightmost isolated modes a fresh scout finds."""
     for i, k in enumerate(relation.k):
