@@ -17,7 +17,7 @@ import logging
 import math
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq
 
 from . import dispersion, inverse
 from .baseflow import BaseFlow, NoSteadyFlow
@@ -120,22 +120,12 @@ def _local(flow, start, problem, nev, solve, xatol):
     """(k, sigma, kind, modes) of the maximum of Re sigma over log k within K_WINDOW of start = (k, modes),
     each evaluation continued from the nearest one; None where it ends on a bound (not a local maximum)."""
     k0, modes0 = start
-    cache = {math.log(k0): modes0}   # log k -> modes
-
-    def minus_growth(log_k):
-        near = [m.sigma for m in cache[min(cache, key=lambda x: abs(x - log_k))]]
-        modes = dispersion.modes_at(flow, math.exp(log_k), problem, nev, near=near or None, min_kept=1, **solve)
-        cache[log_k] = modes
-        return -modes[0].sigma.real if modes else math.inf
-
     bounds = (math.log(k0) - K_WINDOW, math.log(k0) + K_WINDOW)
-    log_k = float(minimize_scalar(minus_growth, bounds=bounds, method="bounded", options={"xatol": xatol}).x)
-    if log_k not in cache:
-        minus_growth(log_k)
-    if not cache[log_k] or min(log_k - bounds[0], bounds[1] - log_k) <= 10 * xatol:
+    log_k, modes = dispersion.maximise(flow, bounds, {math.log(k0): modes0}, problem, nev, xatol, min_kept=1,
+                                       **solve)
+    if not modes or min(log_k - bounds[0], bounds[1] - log_k) <= 10 * xatol:
         return None
-    m = cache[log_k][0]
-    return math.exp(log_k), m.sigma, m.kind, cache[log_k]
+    return math.exp(log_k), modes[0].sigma, modes[0].kind, modes
 
 
 def along_thickness(material: Material, h: float, problem: Problem = Problem(), nev: int = 2,

@@ -168,22 +168,28 @@ def most_dangerous(flow: BaseFlow, ks, history, problem: Problem, xatol: float =
     i = int(np.argmax(growth))
     if not history[i][1] or i in (0, len(ks) - 1) or len(ks) < 3:
         return _grid_best(ks, history)
-    cache = {}
-
-    def rightmost(log_k):
-        k = math.exp(log_k)
-        j = int(np.argmin(np.abs(np.log(ks) - log_k)))
-        near = [m.sigma for m in history[j][1]]
-        modes = modes_at(flow, k, problem, max(len(near), 1), near=near or None, **solve)
-        cache[log_k] = modes
-        return -modes[0].sigma.real if modes else math.inf
-
-    found = minimize_scalar(rightmost, bounds=(math.log(ks[i - 1]), math.log(ks[i + 1])), method="bounded",
-                            options={"xatol": xatol})
-    log_k = float(found.x)
-    if log_k not in cache:
-        rightmost(log_k)
-    modes = cache[log_k]
+    known = {math.log(k): modes for k, modes in history}
+    nev = max(max(len(modes) for _, modes in history), 1)
+    log_k, modes = maximise(flow, (math.log(ks[i - 1]), math.log(ks[i + 1])), known, problem, nev, xatol, **solve)
     if not modes or modes[0].sigma.real < growth[i]:   # the optimiser can only improve on the grid
         return _grid_best(ks, history)
     return _record(math.exp(log_k), modes[0], False), modes
+
+
+def maximise(flow: BaseFlow, bounds, known: dict, problem: Problem, nev: int, xatol: float,
+             min_kept: int | None = None, **solve) -> tuple:
+    """(log k, modes) of the maximum of Re sigma of the rightmost mode over log k in `bounds`, by bounded
+    Brent to xatol; each evaluation refines the modes of the nearest log k of `known` ({log k: modes}, which
+    every evaluation joins)."""
+    known = dict(known)
+
+    def minus_growth(log_k):
+        near = [m.sigma for m in known[min(known, key=lambda x: abs(x - log_k))]]
+        modes = modes_at(flow, math.exp(log_k), problem, nev, near=near or None, min_kept=min_kept, **solve)
+        known[log_k] = modes
+        return -modes[0].sigma.real if modes else math.inf
+
+    log_k = float(minimize_scalar(minus_growth, bounds=bounds, method="bounded", options={"xatol": xatol}).x)
+    if log_k not in known:
+        minus_growth(log_k)
+    return log_k, known[log_k]
