@@ -328,8 +328,7 @@ def _report(flow, result, as_json):
     if as_json:
         print(json.dumps(results.finite(summary), default=str))
         return
-    print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
-                                    for k, v in flow.summary().items()))
+    _print_flow(flow)
     info = result.info
     lo, hi = info["continuum"]
     print(f"continuous spectrum: [{lo:.6g}, {hi:.6g}] on the real axis (dilute far field), excluded")
@@ -347,6 +346,11 @@ def _report(flow, result, as_json):
         print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {m.kind}")
     counts = {kind: sum(m.kind == kind for m in result.rejected) for kind in ("spurious", "continuum")}
     print(f"rejected on the way: {counts['spurious']} spurious, {counts['continuum']} continuum")
+
+
+def _print_flow(flow):
+    print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
+                                    for k, v in flow.summary().items()))
 
 
 def cmd_spectrum(a, petsc_argv):
@@ -379,8 +383,7 @@ def cmd_dispersion(a, petsc_argv):
     if a.json:
         print(json.dumps(results.finite(summary)))
         return 0
-    print("base flow: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
-                                    for k, v in flow.summary().items()))
+    _print_flow(flow)
     print(f"{'k':>10s} {'Re sigma':>14s} {'Im sigma (+-)':>14s} {'error':>9s}  kind")
     for row in rows:
         for j, m in enumerate(row["modes"]):
@@ -401,8 +404,6 @@ def cmd_critical(a, petsc_argv):
         raise ValueError(f"n-scan must be in [2, 200], got {a.n_scan!r}")
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     material = _material(a)
-    from .inverse import check_target
-    check_target(a.h, 0.5 * (lo + hi), material)
     problem, solve = _solve_options(a, PETSc)
     result = critical.along_thickness(material, a.h, problem, nev=a.nev, n_scan=a.n_scan, window=(lo, hi), **solve)
     if PETSc.COMM_WORLD.getRank() != 0:
