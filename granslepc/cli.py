@@ -1,4 +1,7 @@
-"""Command line: granslepc {info, baseflow, spectrum, dispersion, critical, sweep, atlas, plot, demo}. Bad input exits with code 2 and writes nothing.
+"""Command line: granslepc {info, baseflow, spectrum, mode, dispersion, critical, sweep, atlas, plot, demo}.
+
+Exit codes: 0 done; 2 bad input (nothing written); 4 fewer converged physical modes than asked (mode);
+130 Ctrl-C; 143 SIGTERM.
 
 PETSc/SLEPc options (-eps_*, -st_*, -pc_*, -ksp_*, -mat_*, -log_view, ...) anywhere on the line are passed
 to PETSc's options database.
@@ -138,7 +141,7 @@ def _solver_args(p, nev: int):
 def _spectrum_args(p):
     _solver_args(p, nev=4)
     g = p.add_argument_group("wavenumber and targets")
-    g.add_argument("--k", type=float, required=p.prog.endswith("spectrum"),
+    g.add_argument("--k", type=float, required=p.prog.split()[-1] in ("spectrum", "mode"),
                    help="transverse wavenumber k > 0, in 1/d")
     g.add_argument("--target", help="complex sigma (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
                                     "the rightmost (-eps_target too, negative and complex values included)")
@@ -183,6 +186,15 @@ def build_parser():
     sp = sub.add_parser("spectrum", help="rightmost eigenvalues of the transverse modes (section 4)")
     _material_args(sp)
     _spectrum_args(sp)
+    mp = sub.add_parser("mode", help="one physical mode: eigenfunctions, perturbed fields, free surface, "
+                                     "adjoint and the growth rate split by mechanism (figures 7-10)")
+    _material_args(mp)
+    _spectrum_args(mp)
+    g = mp.add_argument_group("the mode and its picture")
+    g.add_argument("--which", type=int, default=0, help="index of the physical mode, rightmost first (default 0)")
+    g.add_argument("--wavelengths", type=float, default=2.0, help="wavelengths in y of the fields (default 2)")
+    g.add_argument("--n-y", type=int, default=81, help="points in y (default 81)")
+    g.add_argument("--n-t", type=int, default=8, help="times over one period or e-folding time (default 8)")
     dp = sub.add_parser("dispersion", help="sigma(k) of one flow and its most dangerous mode (figure 5)")
     _material_args(dp)
     _dispersion_args(dp)
@@ -196,9 +208,9 @@ def build_parser():
     sw.add_argument("--json", action="store_true", help="print a JSON summary")
     _atlas_args(sub.add_parser("atlas", help="steady-flow atlas over (theta, nu0(0)), existence range, "
                                              "inverted boundary (section 3.2); MPI splits the rows"))
-    pp = sub.add_parser("plot", help="figures (PNG and PDF) from an atlas file (figures 2, 3) or a sweep file "
-                                     "(figures 4, 5, 6, 11, 12)")
-    pp.add_argument("atlas_file", metavar="FILE", help="HDF5 file written by granslepc atlas or granslepc sweep")
+    pp = sub.add_parser("plot", help="figures (PNG and PDF) from an atlas file (figures 2, 3), a sweep file "
+                                     "(figures 4, 5, 6, 11, 12) or a mode file (figures 7-10)")
+    pp.add_argument("atlas_file", metavar="FILE", help="HDF5 file written by granslepc atlas, sweep or mode")
     pp.add_argument("-o", "--output-prefix", help="prefix of the figure files (default: the file name)")
     dp = sub.add_parser("demo", help="the paper's point B (e 0.6, phi 0.05, h 12.8, nubar 0.13, k 0.2)")
     dp.add_argument("-o", "--output-dir", default="demo-output", help="folder for demo.h5 and PNGs")
@@ -360,6 +372,41 @@ def cmd_spectrum(a, petsc_argv):
     return 0
 
 
+def cmd_mode(a, petsc_argv):
+    from . import eigenmode
+    _check_spectrum_args(a, petsc_argv)
+    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    flow = _baseflow(a, _material(a))
+    problem, solve = _solve_options(a, PETSc)
+    mode = eigenmode.compute(problem.at(flow, a.k), which=a.which, nev=a.nev, wavelengths=a.wavelengths, n_y=a.n_y,
+                             n_t=a.n_t, z_max=a.z_max, z_h=a.z_h, near=a.near, target=a.target, **solve)
+    if PETSc.COMM_WORLD.getRank() != 0:
+        return 0
+    if a.output:
+        params = {"k": a.k, "farfield": a.farfield, "method": a.method, "n_first": a.n, "order": a.order,
+                  "gravity": a.gravity, "dissipation": a.dissipation, "which": a.which}
+        results.write_mode(a.output, mode, {**params, "petsc_options": PETSc.Options().getAll()})
+    m = mode.mode
+    summary = {"baseflow": flow.summary(), "k": a.k, "sigma": {"re": m.sigma.real, "im": m.sigma.imag},
+               "error": m.error, "kind": m.kind, "n": m.n, "mechanisms": mode.split.table(),
+               "shares_closure": mode.split.closure, "statements": mode.statements}
+    if a.json:
+        print(json.dumps(results.finite(summary)))
+        return 0
+    _print_flow(flow)
+    print(f"k = {a.k:g}: sigma = {m.sigma.real:.8f} {m.sigma.imag:+.8f} i (error {m.error:.1e}, n {m.n})")
+    print(f"{'mechanism':22s} {'Re share':>12s} {'Im share':>12s}   (sum - sigma: {mode.split.closure:.1e} |sigma|)")
+    for row in mode.split.table():
+        print(f"{row['term']:22s} {row['re']:12.6f} {row['im']:12.6f}")
+    st = mode.statements
+    print(f"vortex cells in depth {st['cells_in_depth']}; phase to the down-flow -w1(h): density "
+          f"{st['density_phase_deg']:.1f} deg, velocity {st['velocity_phase_deg']:.1f} deg; drift velocity "
+          f"{st['drift_velocity']:.5g}")
+    if a.output:
+        print(f"wrote {a.output}")
+    return 0
+
+
 def cmd_dispersion(a, petsc_argv):
     import numpy as np
     from . import dispersion
@@ -503,20 +550,23 @@ def cmd_plot(a, petsc_argv):
     if not os.path.isfile(a.atlas_file):
         raise ValueError(f"atlas file {a.atlas_file!r} does not exist")
     import h5py
-    from .plot import plot_atlas, plot_sweep
+    from .plot import plot_atlas, plot_mode, plot_sweep
+    from .results import MODE_TITLE
     prefix = a.output_prefix or os.path.splitext(a.atlas_file)[0]
     _check_output(prefix)
     try:
         with h5py.File(a.atlas_file, "r") as fh:
-            sweep = fh.attrs.get("title") == "granslepc sweep"
+            title = fh.attrs.get("title")
     except OSError as exc:
         raise ValueError(f"{a.atlas_file!r} is not an HDF5 file ({exc})") from None
-    for name in (plot_sweep if sweep else plot_atlas)(a.atlas_file, prefix):
+    plotter = {"granslepc sweep": plot_sweep, MODE_TITLE: plot_mode}.get(title, plot_atlas)
+    for name in plotter(a.atlas_file, prefix):
         print(f"wrote {name}")
     return 0
 
 
-COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum, "dispersion": cmd_dispersion,
+COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum, "mode": cmd_mode,
+            "dispersion": cmd_dispersion,
             "critical": cmd_critical, "sweep": cmd_sweep, "atlas": cmd_atlas,
             "plot": cmd_plot, "demo": cmd_demo}
 
@@ -551,11 +601,15 @@ def main(argv=None) -> int:
 
 def _run(a, petsc_argv) -> int:
     from .baseflow import NoSteadyFlow
+    from .eigenmode import ModeNotFound
     try:
         return COMMANDS[a.command](a, petsc_argv)
     except KeyboardInterrupt:
         print("granslepc: interrupted", file=sys.stderr)
         return 130
+    except ModeNotFound as exc:
+        print(f"granslepc: error: {exc}", file=sys.stderr)
+        return 4
     except (ValueError, NoSteadyFlow, petsc_env.PetscUnavailable) as exc:  # job.JobError is a ValueError
         print(f"granslepc: error: {exc}", file=sys.stderr)
         return 2

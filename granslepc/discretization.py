@@ -56,13 +56,15 @@ def discretize(method: str, n: int, z_max: float, z_h: float, order: int = 8) ->
     return Discretization(method, order, grid, z, sps.csr_matrix(D1), sps.csr_matrix(D2))
 
 
-def assemble(disc: Discretization, coeffs: dict, rows: list, row_scale=None, col_scale=None, nodes=None):
+def assemble(disc: Discretization, coeffs: dict, rows: list, row_scale=None, col_scale=None, nodes=None,
+             permute: bool = True):
     """Sparse CSR (A, B) of the collocated problem; coeffs holds L, M, NA, NB of shape (nodes, f, f).
 
     Optional positive arrays give the diagonal equivalence A -> S_r A S_c, B -> S_r B S_c (unknowns x = S_c y;
     row_scale (nodes, f), col_scale (n, f)): the eigenvalues are unchanged, the conditioning of the pencil is not.
     nodes = (lo, hi): only the equation rows of nodes lo..hi-1 (coeffs and row_scale given there), as a
     ((hi - lo) f, n f) matrix with global columns: what one MPI rank owns. Default: all nodes.
+    permute: rows reordered by row_order (for LU without pivoting); False: in equation order.
     """
     L, M, NA, NB = (coeffs[name] for name in ("L", "M", "NA", "NB"))
     n = disc.n
@@ -109,11 +111,13 @@ def assemble(disc: Discretization, coeffs: dict, rows: list, row_scale=None, col
         Sr = sps.diags(np.where(replaced, 1.0, np.ravel(row_scale)))
         Sc = sps.diags(np.ravel(col_scale))
         A, B = (sps.csr_matrix(Sr @ m @ Sc) for m in (A, B))
-    perm = _nonzero_diagonal(abs(A) + abs(B), nf, lo, sorted(set(ends)))
+    if not permute:
+        return A, B
+    perm = row_order(abs(A) + abs(B), nf, lo, sorted(set(ends)))
     return A[perm], B[perm]
 
 
-def _nonzero_diagonal(pattern, nf: int, lo: int, nodes) -> np.ndarray:
+def row_order(pattern, nf: int, lo: int, nodes) -> np.ndarray:
     """A row permutation within each of `nodes` (the ends, where boundary conditions replaced rows: w = 0 in
     the mass row has no diagonal entry) that gives every row of A - s B (`pattern`: |A| + |B|) a structurally
     non-zero diagonal entry, so that LU without row pivoting (SuperLU_dist's static pivoting) applies. The

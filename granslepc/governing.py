@@ -64,23 +64,49 @@ def heat_flux(nu, T):
     return [-closure(nu, T)["K"] * sp.diff(T, xi) for xi in COORDS]
 
 
-def equations(nu, vel, T, gravity_scale=1, dissipation_scale=1):
-    """Residuals of mass, momentum (x, y, z) and energy conservation (eqs 2.1-2.3); the scales multiply the
-    gravity acceleration and the collisional dissipation gamma (1 and 1: the physics)."""
+# The physical terms of each conservation law, as equation_terms splits them (docs/mechanisms.md): the
+# time derivatives ("inertia") multiply sigma in the linear problem, every other term belongs to A.
+MECHANISMS = ("mass advection", "compression", "gravity", "pressure", "viscous stress", "momentum advection",
+              "pressure work", "viscous heating", "heat conduction", "dissipation", "heat advection")
+INERTIA = "inertia"
+
+
+def equation_terms(nu, vel, T, gravity_scale=1, dissipation_scale=1):
+    """The residuals of equations() split into named physical terms: one dict {term: expr} per equation.
+
+    mass: inertia d nu/dt, mass advection u.grad nu, compression nu div u;
+    momentum: gravity nu g, pressure -grad P, viscous stress div(Sigma + P I), inertia -nu du/dt, momentum
+    advection -nu (u.grad) u; energy: pressure work -P div u and viscous heating (Sigma + P I):grad u (together
+    the production Sigma:grad u), heat conduction -div q, dissipation -gamma, inertia -3/2 nu dT/dt, heat
+    advection -3/2 nu u.grad T. The scales multiply gravity and gamma (1 and 1: the physics).
+    """
     gravity = tuple(gravity_scale * c for c in (sp.sin(theta), 0, -sp.cos(theta)))
     sigma, grad = stress(vel, nu, T)
+    c = closure(nu, T)
+    viscous = sigma + c["P"] * sp.eye(3)
     q = heat_flux(nu, T)
+    div = grad.trace()
 
-    def material(a):
-        return sp.diff(a, t) + sum(vel[j] * sp.diff(a, COORDS[j]) for j in range(3))
+    def advection(a):
+        return sum(vel[j] * sp.diff(a, COORDS[j]) for j in range(3))
 
-    mass = sp.diff(nu, t) + sum(sp.diff(nu * vel[j], COORDS[j]) for j in range(3))
-    momentum = [nu * gravity[i] + sum(sp.diff(sigma[j, i], COORDS[j]) for j in range(3)) - nu * material(vel[i])
+    mass = {INERTIA: sp.diff(nu, t), "mass advection": advection(nu), "compression": nu * div}
+    momentum = [{"gravity": nu * gravity[i], "pressure": -sp.diff(c["P"], COORDS[i]),
+                 "viscous stress": sum(sp.diff(viscous[j, i], COORDS[j]) for j in range(3)),
+                 INERTIA: -nu * sp.diff(vel[i], t), "momentum advection": -nu * advection(vel[i])}
                 for i in range(3)]
-    production = sum(sigma[i, j] * grad[i, j] for i in range(3) for j in range(3))
-    energy = (production - sum(sp.diff(q[j], COORDS[j]) for j in range(3)) - dissipation_scale * closure(nu, T)["gamma"]
-              - sp.Rational(3, 2) * nu * material(T))
+    energy = {"pressure work": -c["P"] * div,
+              "viscous heating": sum(viscous[i, j] * grad[i, j] for i in range(3) for j in range(3)),
+              "heat conduction": -sum(sp.diff(q[j], COORDS[j]) for j in range(3)),
+              "dissipation": -dissipation_scale * c["gamma"],
+              INERTIA: -sp.Rational(3, 2) * nu * sp.diff(T, t), "heat advection": -sp.Rational(3, 2) * nu * advection(T)}
     return [mass, *momentum, energy]
+
+
+def equations(nu, vel, T, gravity_scale=1, dissipation_scale=1):
+    """Residuals of mass, momentum (x, y, z) and energy conservation (eqs 2.1-2.3): the sums of
+    equation_terms; the scales multiply the gravity acceleration and the collisional dissipation gamma."""
+    return [sum(terms.values()) for terms in equation_terms(nu, vel, T, gravity_scale, dissipation_scale)]
 
 
 def wall_conditions(nu, vel, T):

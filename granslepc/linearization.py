@@ -130,7 +130,9 @@ def _linearise(residuals):
     return [sp.diff(expr, eps).subs(eps, 0).subs(point) for expr in exprs]
 
 
-_PRINTED_ROWS = {"table2:gamma1": 4, "eq1:nu": 0}  # typos of the linearised equations: the row they change
+# typos of the linearised equations: the row they change and the physical term (governing.MECHANISMS) it belongs to
+_PRINTED_ROWS = {"table2:gamma1": (4, "dissipation"), "eq1:nu": (0, "mass advection")}
+TERMS = g.MECHANISMS + (g.INERTIA,)
 
 
 def _printed_minus_derived(name):
@@ -142,17 +144,26 @@ def _printed_minus_derived(name):
     return term
 
 
-def _scaled_equations(nu, vel, T):
-    return g.equations(nu, vel, T, gravity_scale, dissipation_scale)
+@functools.lru_cache(maxsize=None)
+def _linearised_terms(typos) -> dict:
+    """{term: its five linearised rows} (eq 4.3) for the terms of governing.equation_terms, gravity and
+    dissipation scaled by the symbols gravity_scale and dissipation_scale: the base flow (eliminated through
+    base_flow_rhs) keeps both at 1. A printed typo's change is added to the term it belongs to."""
+    def flat(nu, vel, T):
+        rows = g.equation_terms(nu, vel, T, gravity_scale, dissipation_scale)
+        return [row.get(term, sp.S.Zero) for term in TERMS for row in rows]
+    exprs = _linearise(flat)
+    terms = {term: exprs[5 * i:5 * i + 5] for i, term in enumerate(TERMS)}
+    for name in set(typos) & set(_PRINTED_ROWS):
+        row, term = _PRINTED_ROWS[name]
+        terms[term][row] += _linearise(_printed_minus_derived(name))[0]
+    return terms
 
 
 def _linearised_equations(typos):
-    """The linearised rows (eq 4.3), gravity and dissipation scaled by the symbols gravity_scale and
-    dissipation_scale: the base flow (eliminated through base_flow_rhs) keeps both at 1."""
-    rows = _linearise(_scaled_equations)
-    for name in set(typos) & set(_PRINTED_ROWS):
-        rows[_PRINTED_ROWS[name]] += _linearise(_printed_minus_derived(name))[0]
-    return rows
+    """The linearised rows (eq 4.3): the sums of _linearised_terms."""
+    terms = _linearised_terms(typos)
+    return [sum(terms[term][i] for term in TERMS) for i in range(5)]
 
 
 def coefficients(exprs, orders, substitute):
@@ -178,12 +189,34 @@ def pencil(substitute, real: bool, typos: tuple = ()) -> dict:
     NB = N.diff(sigma)
     NA = (N - sigma * NB).applyfunc(sp.expand)
     mats = {"L": L, "M": M, "NA": NA, "NB": NB, "Q": Q, "R": R}
-    if real:
-        col = sp.diag(1, 1, sp.I, 1, 1)
-        rows5, rows4 = sp.diag(1, 1, -sp.I, 1, 1), sp.diag(1, 1, -sp.I, 1)
-        mats = {name: ((rows5 if m.rows == 5 else rows4) * m * col).applyfunc(sp.expand) for name, m in mats.items()}
-        mats = {name: m.subs(kx, 0) for name, m in mats.items()}
-    return mats
+    return _real_form(mats) if real else mats
+
+
+def _real_form(mats: dict) -> dict:
+    """The kx = 0 form after v^ = i v~: columns v times i, y-rows (index 2) times -i."""
+    col = sp.diag(1, 1, sp.I, 1, 1)
+    rows5, rows4 = sp.diag(1, 1, -sp.I, 1, 1), sp.diag(1, 1, -sp.I, 1)
+    mats = {name: ((rows5 if m.rows == 5 else rows4) * m * col).applyfunc(sp.expand) for name, m in mats.items()}
+    return {name: m.subs(kx, 0) for name, m in mats.items()}
+
+
+@functools.lru_cache(maxsize=None)
+def mechanism_matrices(real: bool = True, typos: tuple = ()) -> dict:
+    """{"L|term", "M|term", "NA|term": 5x5} for each term of governing.MECHANISMS: the interior operator
+    A = L D2 + M D1 + NA of eq (4.3) is their sum over the terms (the inertia term makes NB alone)."""
+    subs = lambda expr: _eliminate_base_derivatives(expr, typos)  # noqa: E731
+    out = {}
+    for term, rows in _linearised_terms(typos).items():
+        L, M, N = coefficients(rows, (2, 1, 0), subs)
+        if term == g.INERTIA:
+            if any(expr_nonzero(v) for v in (*L, *M, *N.subs(sigma, 0))):
+                raise AssertionError("the inertia terms hold more than sigma X^")
+            continue
+        if any(m.has(sigma) for m in (L, M, N)):
+            raise AssertionError(f"sigma appears in the {term} term")
+        mats = {f"L|{term}": L, f"M|{term}": M, f"NA|{term}": N}
+        out.update(_real_form(mats) if real else mats)
+    return out
 
 
 @functools.lru_cache(maxsize=None)
@@ -229,6 +262,16 @@ def numeric_operator(real: bool = True, typos: tuple = ()) -> Compiled:
 @functools.lru_cache(maxsize=None)
 def _numeric_operator(real, typos):
     return compile_matrices("operator", (real, typos), lambda: operator_matrices(real, typos), STATE)
+
+
+def numeric_mechanisms(real: bool = True, typos: tuple = ()) -> Compiled:
+    """The compiled coefficients of mechanism_matrices, with the state (nu0, u0, T0, T0') leading."""
+    return _numeric_mechanisms(real, typos)
+
+
+@functools.lru_cache(maxsize=None)
+def _numeric_mechanisms(real, typos):
+    return compile_matrices("mechanisms", (real, typos), lambda: mechanism_matrices(real, typos), STATE)
 
 
 @functools.lru_cache(maxsize=None)

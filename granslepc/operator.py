@@ -23,6 +23,7 @@ import scipy.linalg
 from . import linearization as lin
 from . import model
 from .baseflow import BaseFlow
+from .governing import MECHANISMS
 
 FARFIELDS = ("exact", "paper")
 CONTINUUM_SAMPLES = 4000  # heights at which the continuous spectrum sigma_loc(z) is sampled
@@ -92,6 +93,17 @@ class StabilityProblem:
     def coefficients(self, z) -> dict:
         """L, M, NA, NB of eq (4.3) at heights z: arrays (len(z), 5, 5)."""
         return self._coefficients_at(self.baseflow.state(z))
+
+    def mechanism_coefficients(self, z) -> dict:
+        """{term: {L, M, NA, NB}} at heights z for each term of governing.MECHANISMS: the coefficients of
+        eq (4.3) split by physical term (their sum is coefficients(z) without NB; NB is zero in each)."""
+        state = self.baseflow.state(z)
+        fvals = model.constitutive(self.baseflow.material, state[0])
+        c = lin.evaluate_compiled(lin.numeric_mechanisms(self.real, self.baseflow.material.paper_typos), state,
+                                  fvals, self._params(), self.real)
+        zero = np.zeros_like(c[f"NA|{MECHANISMS[0]}"])
+        return {term: {"L": c[f"L|{term}"], "M": c[f"M|{term}"], "NA": c[f"NA|{term}"], "NB": zero}
+                for term in MECHANISMS}
 
     def wall_rows(self) -> list[BoundaryRow]:
         c = self._coefficients_at(tuple(np.atleast_1d(v) for v in self.baseflow.state([0.0])))

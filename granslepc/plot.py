@@ -1,5 +1,8 @@
-"""PNG of a base flow and the leading eigenfunctions (matplotlib, headless)."""
+"""Figures (PNG, and PDF for the result files) with matplotlib's headless Agg backend: the demo, atlas
+(paper figures 2-3), sweep (figures 4-6, 11) and mode files (figures 7-10)."""
 from __future__ import annotations
+
+import json
 
 
 def plot_demo(spectrum, path: str) -> str:
@@ -161,4 +164,102 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
             ax.set_ylabel(r"$\lambda_c / h$")
             ax.set_title(f"critical wavelength along the marginal curve ({title})", fontsize=9)
             written += _save(fig, f"{prefix}-lambda")
+    return written
+
+
+TEX = {"nu": r"\nu", "u": "u", "v": "v", "w": "w", "T": "T"}
+
+
+def plot_mode(path: str, prefix: str) -> list[str]:
+    """From a mode file: the real parts of the five eigenfunctions against z (paper figure 7); the transverse
+    velocity (v1, w1) as arrows with the free surface, and maps of u1, nu1, T1 (figures 8, 10, 12); mu(y) with
+    w1 at the surface (figure 9); the spectrum in the complex plane by kind; the mechanism shares. PNG and PDF."""
+    import matplotlib
+    import numpy as np
+    import xarray as xr
+
+    from .spectrum import FIELD_NAMES, KINDS
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        sigma = complex(ds.sigma.values)
+        h = float(ds.attrs["h"])
+        title = (f"h = {h:.2f} d, nubar = {ds.attrs['nubar']:.4f}, k = {ds.attrs['k']:g}/d, e = {ds.attrs['e']:g}, "
+                 f"phi = {ds.attrs['phi']:g}: sigma = {sigma.real:.5f} {sigma.imag:+.5f} i")
+        z = ds.z.values
+        fig, ax = plt.subplots(figsize=(5.5, 5))
+        for name in FIELD_NAMES:
+            ax.plot(ds[f"{name}_hat"].values.real, z, label=rf"Re $\hat{{{TEX[name]}}}$")
+        ax.axhline(h, ls=":", c="k", lw=0.8)
+        ax.set_ylim(0, 2 * h)
+        ax.set_xlabel(r"eigenfunction (max $|\hat w|$ = 1)")
+        ax.set_ylabel(r"$z$ / $d$")
+        ax.legend(fontsize=8)
+        ax.set_title(title, fontsize=8)
+        written += _save(fig, f"{prefix}-eigenfunctions")
+
+        y, zf = ds.y.values, ds.z_flow.values
+        fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, sharey=True)
+        step_y, step_z = max(1, y.size // 24), max(1, zf.size // 20)
+        ax = axes[0, 0]
+        ax.quiver(y[::step_y], zf[::step_z], ds.v1.values[0, ::step_y, ::step_z].T, ds.w1.values[0, ::step_y, ::step_z].T)
+        ax.set_title(r"$(v_1, w_1)$ and the free surface", fontsize=9)
+        for ax, name, label in ((axes[0, 1], "u1", r"$u_1$"), (axes[1, 0], "nu1", r"$\nu_1$"), (axes[1, 1], "T1", r"$T_1$")):
+            c = ax.contourf(y, zf, ds[name].values[0].T, levels=21, cmap="RdBu_r")
+            fig.colorbar(c, ax=ax)
+            ax.set_title(label, fontsize=9)
+        for ax in axes.ravel():
+            ax.plot(y, ds.free_surface.values[0], "k-", lw=1.2)
+            ax.set_ylim(0, zf[-1])
+        for ax in axes[1]:
+            ax.set_xlabel(r"$y$ / $d$")
+        for ax in axes[:, 0]:
+            ax.set_ylabel(r"$z$ / $d$")
+        fig.suptitle(f"perturbed flow at t = 0 ({title}; surface: eps = {ds.attrs['eps']:.3g})", fontsize=8)
+        written += _save(fig, f"{prefix}-fields")
+
+        top = int(np.argmin(np.abs(zf - h)))
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.plot(y, ds.mu.values[0], label=r"$\mu_1(y) = \int \nu_1\, dz$ / $d$")
+        ax2 = ax.twinx()
+        ax2.plot(y, ds.w1.values[0, :, top], "C1--", label=r"$w_1$ at $z = h$")
+        ax.set_xlabel(r"$y$ / $d$")
+        ax.set_ylabel(r"$\mu_1$ / $d$")
+        ax2.set_ylabel(r"$w_1$ / $\sqrt{g d}$ (normalised)")
+        ax.axhline(0, c="k", lw=0.5)
+        fig.legend(fontsize=8, loc="upper right")
+        ax.set_title(title, fontsize=8)
+        written += _save(fig, f"{prefix}-surface")
+
+        fig, ax = plt.subplots(figsize=(6.5, 5))
+        values, kinds = ds.spectrum_sigma.values, ds.spectrum_kind.values
+        for code, kind in enumerate(KINDS):
+            sel = kinds == code
+            if sel.any():
+                ax.plot(values[sel].real, values[sel].imag, "o", ms=4, label=kind)
+        segment = json.loads(ds.attrs["continuum_segment"])
+        ax.plot(segment, [0, 0], "k-", lw=3, alpha=0.3, label="continuous spectrum")
+        ax.plot(sigma.real, sigma.imag, "r*", ms=12, label="this mode")
+        ax.axvline(0, c="k", lw=0.5)
+        ax.set_xlabel(r"Re $\sigma$ / $\sqrt{g/d}$")
+        ax.set_ylabel(r"Im $\sigma$ / $\sqrt{g/d}$")
+        ax.legend(fontsize=8)
+        ax.set_title(title, fontsize=8)
+        written += _save(fig, f"{prefix}-spectrum")
+
+        fig, ax = plt.subplots(figsize=(7, 5))
+        terms = [str(t) for t in ds.mechanism.values]
+        share = ds.share.values
+        pos = np.arange(len(terms))
+        ax.barh(pos - 0.2, share.real, 0.4, label=r"Re (growth rate)")
+        ax.barh(pos + 0.2, share.imag, 0.4, label=r"Im (frequency)")
+        ax.set_yticks(pos, terms)
+        ax.axvline(0, c="k", lw=0.6)
+        ax.set_xlabel(r"share of $\sigma$ / $\sqrt{g/d}$")
+        ax.legend(fontsize=8)
+        ax.set_title(title, fontsize=8)
+        written += _save(fig, f"{prefix}-mechanisms")
     return written

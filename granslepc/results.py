@@ -271,3 +271,63 @@ def _flow_attrs(name):
             "nubar": {"units": "1", "long_name": "mean solid fraction over [0, h]"},
             "theta": {"units": "degree", "long_name": "inclination"},
             "nu_wall": {"units": "1", "long_name": "solid fraction at the plane nu0(0)"}}[name]
+
+
+MODE_TITLE = "granslepc mode"
+
+
+def write_mode(path: str, mode, params: dict) -> None:
+    """One mode (eigenmode.Eigenmode) as a netCDF4-style HDF5 file that xarray opens directly: the normalised
+    eigenfunctions over z, the perturbed fields over (t, y, z_flow), mu and the free surface over (t, y), the
+    base flow, the mechanism shares over `mechanism`, the spectrum it was picked from over `eigenvalue`, the
+    statements (JSON) and provenance. Written atomically."""
+    import xarray as xr
+    from .perturbation import AMPLITUDE, SURFACE_LEVEL
+    from .spectrum import FIELD_NAMES, KINDS
+    flow, problem, m = mode.problem.baseflow, mode.problem, mode.mode
+    length = {"units": "d"}
+    coords = {"z": ("z", mode.z, {**length, "long_name": "height above the plane (the grid)"}),
+              "z_flow": ("z_flow", mode.z_flow, {**length, "long_name": "height above the plane, z <= 2 h"}),
+              "y": ("y", mode.y, {**length, "long_name": "transverse coordinate"}),
+              "t": ("t", mode.t, {"units": "sqrt(d/g)", "long_name": "time (one period, or one e-folding time "
+                                                                     "of a stationary mode)"}),
+              "mechanism": ("mechanism", np.array(list(mode.split.shares), dtype=object),
+                            {"long_name": "physical term of the linearised equations (docs/mechanisms.md)"})}
+    data = {}
+    for i, name in enumerate(FIELD_NAMES):
+        data[f"{name}_hat"] = (("z",), mode.X[i], {"units": "1", "long_name": f"eigenfunction {name}^(z), "
+                                                   "max |w^| = 1, w^ real positive there"})
+        data[f"{name}1"] = (("t", "y", "z_flow"), mode.fields[i],
+                            {"units": "1", "long_name": f"perturbation Re[{name}^(z) exp(sigma t + i k y)]"})
+    for key, value in flow.profiles(mode.z).items():
+        if key != "z":
+            data[f"base_{key}"] = (("z",), value, {"long_name": f"base flow {key}(z)"})
+    sigma_units = {"units": SIGMA_UNITS}
+    share = np.array(list(mode.split.shares.values()), dtype=complex)
+    data.update({
+        "sigma": ((), complex(m.sigma), {**sigma_units, "long_name": "growth rate + i frequency, Im >= 0"}),
+        "sigma_error": ((), m.error, {**sigma_units, "long_name": "|sigma(n) - sigma(n/1.5)|"}),
+        "mu": (("t", "y"), mode.mu, {**length, "long_name": "depth-integrated density perturbation"}),
+        "free_surface": (("t", "y"), mode.surface, {**length, "long_name": f"height where nu0 + eps nu1 = "
+                                                    f"{SURFACE_LEVEL:g} max nu0"}),
+        "share": (("mechanism",), share, {**sigma_units, "long_name": "share of sigma: y^H A_t x / y^H B x"}),
+        "spectrum_sigma": (("eigenvalue",), np.array([s.sigma for s in mode.spectrum.modes + mode.spectrum.rejected],
+                                                     dtype=complex), {**sigma_units, "long_name": "eigenvalues met"}),
+        "spectrum_kind": (("eigenvalue",), np.array([KINDS.index(s.kind) for s in mode.spectrum.modes
+                                                     + mode.spectrum.rejected], dtype=np.int8),
+                          {"long_name": "kind", "flag_values": np.arange(len(KINDS), dtype=np.int8),
+                           "flag_meanings": " ".join(KINDS)})})
+    info = {"k": problem.k, "which": mode.which, "n": m.n, "kind": m.kind, "eps": mode.eps,
+            "eps_rule": f"max |eps nu1| = {AMPLITUDE:g} max nu0", "surface0": mode.surface0,
+            "drift_velocity": mode.statements["drift_velocity"], "shares_closure": mode.split.closure,
+            "sigma_left": [mode.split.pair.sigma_left.real, mode.split.pair.sigma_left.imag],
+            "continuum_segment": [c.real for c in mode.spectrum.continuum],
+            **dataclasses.asdict(flow.material), **flow.summary(),
+            **{f"solver_{k}": v for k, v in mode.spectrum.info.items()}, **params}
+    attrs = {"title": MODE_TITLE, "statements": json.dumps(finite(mode.statements)),
+             **{k: (json.dumps(finite(v)) if isinstance(v, (dict, list, tuple)) or v is None else v)
+                for k, v in provenance(info).items()}}
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
+                    coords={k: xr.Variable(*v) for k, v in coords.items()}, attrs=attrs)
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)

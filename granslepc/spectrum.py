@@ -93,7 +93,7 @@ def check_resolution(method: str, n: int, order: int) -> None:
 
 
 @dataclasses.dataclass(frozen=True)
-class _Setup:
+class Setup:
     """What fixes a discretized problem apart from n."""
 
     problem: StabilityProblem
@@ -108,13 +108,15 @@ class _Setup:
         z_max = z_max or default_z_max(problem.baseflow.h, problem.k)
         return cls(problem, method, order, z_max, z_h or min(problem.baseflow.h, z_max / 4))
 
-    def matrices(self, n: int, method: str | None = None, order: int | None = None, part=(0, 1)):
-        """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition."""
+    def matrices(self, n: int, method: str | None = None, order: int | None = None, part=(0, 1),
+                 permute: bool = True):
+        """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition;
+        permute: see discretization.assemble."""
         disc = discretization.discretize(method or self.method, n, self.z_max, self.z_h, order or self.order)
         lo, hi = (i // 5 for i in solver.node_partition(n, 5, part[1], part[0]))
         row_scale, col_scale = self.problem.scaling(disc.z)
         A, B = discretization.assemble(disc, self.problem.coefficients(disc.z[lo:hi]), self.problem.boundary_rows(),
-                                       row_scale[lo:hi], col_scale, nodes=(lo, hi))
+                                       row_scale[lo:hi], col_scale, nodes=(lo, hi), permute=permute)
         return disc, A, B, col_scale
 
 
@@ -129,7 +131,7 @@ def in_continuum(sigma: complex, segment, error: float = 0.0) -> bool:
     return distance_to_continuum(sigma, segment) <= max(tol, ISOLATION * error)
 
 
-def scout(setup: _Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER) -> list[complex]:
+def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER) -> list[complex]:
     """Candidate eigenvalues: the `count` rightmost eigenvalues of a dense FD discretization (QZ at n, no
     eigenvectors) that are off the continuum segment and not motionless (sigma = 0), one of each conjugate
     pair (Im >= 0). On the stable side (Re < 0) a candidate must also be reproduced at n / GROWTH to better than
@@ -160,7 +162,7 @@ def _moving(vector) -> bool:
     return bool(y[:, 1:].max() > MOTION_FRACTION * y.max())
 
 
-def _fields(problem, vector, col_scale):
+def fields_of(problem, vector, col_scale):
     X = (vector.reshape(-1, 5) * col_scale).T.astype(complex)
     if problem.real:
         X[V] *= 1j  # v^ = i v~ in the real formulation
@@ -194,7 +196,7 @@ class _Level:
     reports: list
 
 
-def _solve_level(setup: _Setup, n: int, targets, per_target: int, options: dict) -> _Level:
+def _solve_level(setup: Setup, n: int, targets, per_target: int, options: dict) -> _Level:
     comm = options.get("comm")
     part = (comm.getRank(), comm.getSize()) if setup.method == "fd" and comm is not None else (0, 1)
     disc, A, B, col_scale = setup.matrices(n, part=part)
@@ -207,7 +209,7 @@ def _solve_level(setup: _Setup, n: int, targets, per_target: int, options: dict)
         level.reports.append(pairs.info)
         order = np.argsort(np.abs(pairs.values - target))[:per_target]
         for i in order:
-            sigma, fields = complex(pairs.values[i]), _fields(setup.problem, pairs.vectors[:, i], col_scale)
+            sigma, fields = complex(pairs.values[i]), fields_of(setup.problem, pairs.vectors[:, i], col_scale)
             if sigma.imag < 0:  # one member of each conjugate pair (kx = 0): the mirror image, Im > 0
                 sigma, fields = sigma.conjugate(), _normalised(MIRROR[:, None] * fields.conj())
             if _known(sigma, level.sigma):
@@ -262,7 +264,7 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     n_max = max(N_MAX, n) if n_max is None else n_max
     if n_max < n:
         raise ValueError(f"n_max must be >= n = {n}, got {n_max}")
-    setup = _Setup.of(problem, method, order, z_max, z_h)
+    setup = Setup.of(problem, method, order, z_max, z_h)
     segment = problem.continuum_segment(setup.z_max)
     options = {"scalar": scalar, "comm": comm, "direct_solver": direct_solver}
     if target is not None:
@@ -273,7 +275,7 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
         targets, per_target, source = scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n), 1, "scout"
     rejected = []
     fine = _solve_level(setup, n, targets, per_target, options)
-    coarse = _solve_level(setup, _coarse(n), _offset(fine.sigma), 1, options)
+    coarse = _solve_level(setup, _coarse(n), offset(fine.sigma), 1, options)
     levels, previous = [n], []
     while True:
         kinds = _classify(fine, coarse, segment, sigma_tol, sigma_floor)
@@ -287,7 +289,7 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
         rejected += _rejected(fine, kinds, n)
         n = int(round(GROWTH * n))
         coarse = _subset(fine, kept)
-        fine = _solve_level(setup, n, _offset(coarse.sigma), 1, options)
+        fine = _solve_level(setup, n, offset(coarse.sigma), 1, options)
         levels.append(n)
     modes = [_mode(fine, i, kinds[i], n) for i in kept][:nev]
     rejected += _rejected(fine, kinds, n)
@@ -317,7 +319,7 @@ def _converging(sigma: complex, error: float, previous) -> bool:
     return error <= CONVERGING * before
 
 
-def _offset(sigmas) -> list[complex]:
+def offset(sigmas) -> list[complex]:
     return [s + OFFSET * max(abs(s), 1e-2) * (1 + 1j) / math.sqrt(2) for s in sigmas]
 
 
@@ -347,13 +349,13 @@ def dense(problem: StabilityProblem, method: str = "cheb", n: int = 120, order: 
     criterion: this entry point gives the picture of the whole spectrum, not converged digits), continuum on
     the segment, spurious otherwise. Rightmost first."""
     check_resolution(method, n, order)
-    setup = _Setup.of(problem, method, order, z_max, z_h)
+    setup = Setup.of(problem, method, order, z_max, z_h)
     segment = problem.continuum_segment(setup.z_max)
     levels = []
     for size in (n, _coarse(n)):
         disc, A, B, col_scale = setup.matrices(size)
         pairs = solver.solve_dense(A, B)
-        levels.append(_Level(disc, list(pairs.values), [_fields(problem, v, col_scale) for v in pairs.vectors.T],
+        levels.append(_Level(disc, list(pairs.values), [fields_of(problem, v, col_scale) for v in pairs.vectors.T],
                              list(pairs.residuals), [_moving(v) for v in pairs.vectors.T], [pairs.info]))
     modes = [_mode(levels[0], i, kind, n) for i, kind in enumerate(_classify(levels[0], levels[1], segment, match))]
     return sorted(modes, key=lambda m: -m.sigma.real)
