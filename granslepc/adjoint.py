@@ -37,24 +37,26 @@ class TwoSided:
 
 def two_sided(problem: StabilityProblem, sigma: complex, n: int, method: str = "fd", order: int = 8,
               z_max: float | None = None, z_h: float | None = None, scalar: str | None = None,
-              direct_solver: str = "mumps") -> TwoSided:
-    """The eigenpair nearest sigma at resolution n and its left eigenvector (every rank holds all rows)."""
+              direct_solver: str = "mumps", comm=None) -> TwoSided:
+    """The eigenpair nearest sigma at resolution n and its left eigenvector (every rank of comm, default
+    PETSc's world, assembles all rows; the solves are distributed over comm)."""
     spectrum.check_resolution(method, n, order)
     setup = spectrum.Setup.of(problem, method, order, z_max, z_h)
     disc, A, B, col_scale = setup.matrices(n, permute=False)
     perm = discretization.row_order(abs(A) + abs(B), 5, 0, [0, disc.n - 1])
     Ap, Bp = A[perm], B[perm]
     target = spectrum.offset([complex(sigma)])[0]
-    right = _nearest(Ap, Bp, target, method, scalar, direct_solver)
-    left = _nearest(Ap.conj().T.tocsr(), Bp.conj().T.tocsr(), np.conj(target), method, scalar, direct_solver)
+    options = {"scalar": scalar, "direct_solver": direct_solver, "comm": comm}
+    right = _nearest(Ap, Bp, target, method, options)
+    left = _nearest(Ap.conj().T.tocsr(), Bp.conj().T.tocsr(), np.conj(target), method, options)
     y = np.zeros(A.shape[0], dtype=complex)
     y[perm] = left[1]
     return TwoSided(right[0], np.conj(left[0]), right[1], y, disc, A, B, col_scale)
 
 
-def _nearest(A, B, target, method, scalar, direct_solver):
+def _nearest(A, B, target, method, options):
     if method == "fd":
-        pairs = solver.solve_sparse(A, B, 5, target=target, nev=1, scalar=scalar, direct_solver=direct_solver)
+        pairs = solver.solve_sparse(A, B, 5, target=target, nev=1, **options)
     else:
         pairs = solver.solve_dense(A, B, near=target, nev=1)
     if not pairs.values.size:

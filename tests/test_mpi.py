@@ -23,6 +23,21 @@ def test_two_ranks_equal_serial(petsc, is_real):
 
 
 @pytest.mark.mpi
+def test_mechanism_split_two_ranks_equal_serial(petsc, is_real):
+    from granslepc import mechanisms
+    world = petsc.COMM_WORLD
+    if world.getSize() < 2:
+        pytest.skip("needs mpirun -n 2 (run/tests does it)")
+    problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
+    sigma = 0.0589806 + 0.0716661j
+    par = mechanisms.split(problem, sigma, 300, comm=world)
+    ser = mechanisms.split(problem, sigma, 300, comm=petsc.COMM_SELF)
+    assert par.sigma == pytest.approx(ser.sigma, abs=1e-11)
+    for term, share in ser.shares.items():
+        assert par.shares[term] == pytest.approx(share, abs=1e-10), term
+
+
+@pytest.mark.mpi
 def test_atlas_two_ranks_equal_serial(is_real):
     from mpi4py import MPI
 
