@@ -31,6 +31,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from . import baseflow
 from .baseflow import NoSteadyFlow
+from .errors import InputError
 from .model import Material
 
 STATUS = ("flow",) + baseflow.REASONS + ("failed",)
@@ -53,15 +54,15 @@ class Grid:
     def __post_init__(self):
         t, n = np.asarray(self.theta_deg, float), np.asarray(self.nu_wall, float)
         if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0) or t[0] <= 0 or t[-1] >= 90:
-            raise ValueError(f"theta grid must hold >= 2 increasing angles in (0, 90) degrees, got {self.theta_deg}")
+            raise InputError(f"theta grid must hold >= 2 increasing angles in (0, 90) degrees, got {self.theta_deg}")
         if n.ndim != 1 or n.size < 2 or np.any(np.diff(n) <= 0) or n[0] <= 0:
-            raise ValueError(f"nu_wall grid must hold >= 2 increasing densities > 0, got {self.nu_wall}")
+            raise InputError(f"nu_wall grid must hold >= 2 increasing densities > 0, got {self.nu_wall}")
 
     @classmethod
     def spaced(cls, theta_range, n_theta: int, nu_range, n_nu: int, log_nu: bool = True) -> "Grid":
         for name, n in (("n_theta", n_theta), ("n_nu_wall", n_nu)):
             if not (isinstance(n, int) and 2 <= n <= 10000):
-                raise ValueError(f"{name} must be an integer in [2, 10000], got {n!r}")
+                raise InputError(f"{name} must be an integer in [2, 10000], got {n!r}")
         nu = np.geomspace(*nu_range, n_nu) if log_nu else np.linspace(*nu_range, n_nu)
         return cls(tuple(np.linspace(*theta_range, n_theta)), tuple(nu))
 
@@ -244,7 +245,7 @@ def compute(material: Material, grid: Grid, h_max: float = H_MAX, rtol: float = 
             mapper=serial_map) -> Atlas:
     """The atlas over `grid`; with roots, also the existence range and the inverted boundary."""
     if not (isinstance(h_max, (int, float)) and h_max > 1):
-        raise ValueError(f"h_max must be > 1, got {h_max!r}")
+        raise InputError(f"h_max must be > 1, got {h_max!r}")
     rows = mapper(functools.partial(row, material, nu_walls=grid.nu_wall, rtol=rtol), list(grid.theta_deg),
                   "atlas rows")
     status = np.array([r["status"] for r in rows])

@@ -23,6 +23,7 @@ from scipy.optimize import brentq
 from . import codegen
 from . import linearization as lin
 from . import model
+from .errors import InputError
 from .model import Material
 
 NU_CUT = 1e-9          # nu0 / nu0(0) where the far field starts
@@ -48,12 +49,12 @@ class NoSteadyFlow(ValueError):
 
 def check_angle(theta_deg: float) -> None:
     if not (isinstance(theta_deg, (int, float)) and 0.0 < theta_deg < 90.0):
-        raise ValueError(f"theta must be in (0, 90) degrees, got {theta_deg!r}")
+        raise InputError(f"theta must be in (0, 90) degrees, got {theta_deg!r}")
 
 
 def check_wall_density(material: Material, nu_wall: float) -> None:
     if not (isinstance(nu_wall, (int, float)) and 0.0 < nu_wall < material.nu_m):
-        raise ValueError(f"nu_wall (nu0 at the plane) must be in (0, nu_m = {material.nu_m}), got {nu_wall!r}")
+        raise InputError(f"nu_wall (nu0 at the plane) must be in (0, nu_m = {material.nu_m}), got {nu_wall!r}")
 
 
 _RHS_FUNCTIONS = ("f1", "f2", "f3", "f5")
@@ -168,7 +169,7 @@ class BaseFlow:
         nubar the mean of nu0 over [0, h]: for other definitions of the thickness."""
         found = _thickness(self._solution, self.nu_max, level)
         if found is None:
-            raise ValueError(f"level must be in (nu0 at the far-field cut / nu_max, 1), got {level!r}")
+            raise InputError(f"level must be in (nu0 at the far-field cut / nu_max, 1), got {level!r}")
         return found
 
     @property
@@ -184,7 +185,7 @@ class BaseFlow:
         """(nu0, u0, T0, T0') at heights z >= 0."""
         z = np.asarray(z, dtype=float)
         if np.any(z < 0):
-            raise ValueError("z must be >= 0")
+            raise InputError("z must be >= 0")
         near = z <= self.z_cut
         out = np.empty((4,) + z.shape)
         if near.any():
@@ -223,7 +224,7 @@ def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float |
     check_angle(theta_deg)
     check_wall_density(material, nu_wall)
     if not 1e-14 <= rtol <= 1e-4:
-        raise ValueError(f"rtol must be in [1e-14, 1e-4], got {rtol!r}")
+        raise InputError(f"rtol must be in [1e-14, 1e-4], got {rtol!r}")
     theta = math.radians(theta_deg)
     shoot = functools.lru_cache(maxsize=None)(functools.partial(_shoot, material, theta, nu_wall, rtol=rtol))
     where = f"theta = {theta_deg:.6g} deg, nu_wall = {nu_wall:.6g}"

@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import InputError
+
 
 def derivative_matrices(n: int):
     """(s, D1, D2): n Chebyshev points s_j = -cos(pi j / (n - 1)) (increasing) and dense d/ds, d2/ds2."""
     if n < 4:
-        raise ValueError(f"n must be at least 4 Chebyshev points, got {n}")
+        raise InputError(f"n must be at least 4 Chebyshev points, got {n}")
     N = n - 1
     s = -np.cos(np.pi * np.arange(n) / N)
     c = np.ones(n)

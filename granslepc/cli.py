@@ -1,7 +1,7 @@
 """Command line: granslepc {info, baseflow, spectrum, mode, dispersion, critical, sweep, atlas, plot, demo}.
 
-Exit codes: 0 done; 2 bad input (nothing written); 4 fewer converged physical modes than asked (mode);
-130 Ctrl-C; 143 SIGTERM.
+Exit codes (EXIT_CODES, also in --help): 0 done; 1 internal error; 2 bad input (nothing written); 3 no steady
+flow; 4 no physical mode converged (spectrum without --allow-partial, mode); 130 Ctrl-C; 143 SIGTERM.
 
 PETSc/SLEPc options (-eps_*, -st_*, -pc_*, -ksp_*, -mat_*, -log_view, ...) anywhere on the line are passed
 to PETSc's options database.
@@ -17,7 +17,8 @@ import os
 import signal
 import sys
 
-from . import __version__, petsc_env, results
+from . import __version__, petsc_env, results, validate
+from .errors import InputError
 
 PETSC_PREFIXES = ("-eps_", "-st_", "-pc_", "-ksp_", "-mat_", "-log", "-options_", "-malloc", "-info", "-bv_", "-ds_",
                   "-rg_", "-fn_")
@@ -55,7 +56,7 @@ def _pop_option(petsc_argv: list, name: str):
     i = petsc_argv.index(name)
     value = petsc_argv[i + 1] if i + 1 < len(petsc_argv) and _is_number(petsc_argv[i + 1]) else None
     if value is None:
-        raise ValueError(f"{name} needs a number, e.g. {name} -0.03+0.06i")
+        raise InputError(f"{name} needs a number, e.g. {name} -0.03+0.06i")
     del petsc_argv[i:i + 2]
     return value
 
@@ -65,9 +66,9 @@ def parse_sigma(text) -> complex:
     try:
         value = complex(str(text).replace("i", "j").replace(" ", ""))
     except ValueError:
-        raise ValueError(f"an eigenvalue must be a number like -0.03+0.06i, got {text!r}") from None
+        raise InputError(f"an eigenvalue must be a number like -0.03+0.06i, got {text!r}") from None
     if not (math.isfinite(value.real) and math.isfinite(value.imag)):
-        raise ValueError(f"an eigenvalue must be finite, got {text!r}")
+        raise InputError(f"an eigenvalue must be finite, got {text!r}")
     return value
 
 
@@ -132,6 +133,9 @@ def _solver_args(p, nev: int):
     g.add_argument("--order", type=int, default=8, help="finite-difference order: 2, 4, 6, 8, 10 (default 8)")
     g.add_argument("--farfield", default="exact", choices=("exact", "paper"),
                    help="exact: decaying subspace (default); paper: d/dz = -k")
+    g.add_argument("--max-memory", type=float, metavar="GIB",
+                   help="refuse resolutions whose factorisation needs more memory than this, in GiB (default "
+                        "80 %% of the machine's memory)")
     m = p.add_argument_group("mechanism switches: the linearised equations only, never the base flow (section 6.1)")
     m.add_argument("--gravity", type=float, default=1.0, help="scale of gravity (default 1)")
     m.add_argument("--dissipation", type=float, default=1.0,
@@ -150,6 +154,9 @@ def _spectrum_args(p):
     g.add_argument("--z-max", type=float, help="domain height in d (default max(5 h, 15 / k))")
     g.add_argument("--z-h", type=float, help="half the points lie below z_h, in d (default h)")
     p.add_argument("-o", "--output", help="HDF5 result file")
+    if p.prog.split()[-1] == "spectrum":
+        p.add_argument("--allow-partial", action="store_true",
+                       help="exit 0 even when no physical mode converged (default: exit code 4)")
 
 
 def _dispersion_args(p):
@@ -174,9 +181,12 @@ def _critical_args(p):
 
 
 def build_parser():
-    p = argparse.ArgumentParser(prog="granslepc", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="granslepc", description=__doc__.splitlines()[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="exit codes:\n" + "\n".join(f"  {c:3d}  {m}" for c, m in EXIT_CODES.items()))
     p.add_argument("--version", action="version", version=f"granslepc {__version__}")
     p.add_argument("--scalar", choices=petsc_env.SCALARS, help="PETSc build: real (default) or complex")
+    p.add_argument("--debug", action="store_true", help="print the traceback of an internal error (exit code 1)")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--quiet", action="store_true", help="warnings only (no progress lines)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -230,7 +240,7 @@ def _baseflow(a, material):
     by_angle = a.theta is not None or a.nu_wall is not None
     by_shape = a.h is not None or a.nubar is not None
     if by_angle == by_shape or (by_angle and None in (a.theta, a.nu_wall)) or (by_shape and None in (a.h, a.nubar)):
-        raise ValueError("give either --theta and --nu-wall, or --h and --nubar")
+        raise InputError("give either --theta and --nu-wall, or --h and --nubar")
     if by_angle:
         return baseflow.solve(material, a.theta, a.nu_wall)
     return sweep.on_root(lambda: inverse.solve(material, a.h, a.nubar, tol=a.tol, guess=a.guess), sweep.world())
@@ -268,19 +278,9 @@ def cmd_baseflow(a, petsc_argv):
 
 
 def _check_solver_args(a):
-    from .operator import check_scale
+    """What validate.arguments cannot know: the resolution's minimum for the method and order."""
     from .spectrum import check_resolution
     check_resolution(a.method, a.n, a.order)
-    if a.nev < 1:
-        raise ValueError(f"nev must be >= 1, got {a.nev}")
-    if not (math.isfinite(a.sigma_tol) and a.sigma_tol > 0):
-        raise ValueError(f"sigma-tol must be > 0, got {a.sigma_tol!r}")
-    if a.n_max is not None and a.n_max < a.n:
-        raise ValueError(f"n-max must be >= n = {a.n}, got {a.n_max}")
-    if a.scout_n < 40:
-        raise ValueError(f"scout-n must be >= 40, got {a.scout_n}")
-    check_scale("gravity", a.gravity)
-    check_scale("dissipation", a.dissipation)
 
 
 def _solve_options(a, PETSc) -> tuple:
@@ -299,16 +299,14 @@ def _check_spectrum_args(a, petsc_argv):
     nev = _pop_option(petsc_argv, "-eps_nev")
     if nev is not None:
         if not float(complex(nev).real).is_integer():
-            raise ValueError(f"-eps_nev must be an integer >= 1, got {nev!r}")
+            raise InputError(f"-eps_nev must be an integer >= 1, got {nev!r}")
         a.nev = int(complex(nev).real)
-    if not (isinstance(a.k, float) and math.isfinite(a.k) and a.k > 0):
-        raise ValueError(f"k must be > 0, got {a.k!r}")
+    validate.arguments(a)
     _check_solver_args(a)
     a.target = None if a.target is None else parse_sigma(a.target)
     a.near = None if a.near is None else [parse_sigma(s) for s in a.near]
     if a.target is not None and a.near is not None:
-        raise ValueError("give --target or --near, not both")
-    _check_output(a.output)
+        raise InputError("give --target or --near, not both")
 
 
 def run_spectrum(a, petsc_argv, material=None, flow=None):
@@ -369,6 +367,10 @@ def cmd_spectrum(a, petsc_argv):
     flow, result, rank = run_spectrum(a, petsc_argv)
     if rank == 0:
         _report(flow, result, a.json)
+    if not result.physical and not a.allow_partial:
+        _say("error: no physical mode converged to --sigma-tol within --n-max (the result lists what was found; "
+             "--allow-partial accepts it with exit code 0)")
+        return 4
     return 0
 
 
@@ -411,11 +413,6 @@ def cmd_dispersion(a, petsc_argv):
     import numpy as np
     from . import dispersion
     _check_solver_args(a)
-    if not (isinstance(a.nk, int) and 1 <= a.nk <= 10000):
-        raise ValueError(f"nk must be in [1, 10000], got {a.nk!r}")
-    if not (math.isfinite(a.k_min) and math.isfinite(a.k_max) and 0 < a.k_min and
-            (a.k_min < a.k_max or (a.nk == 1 and a.k_min == a.k_max))):
-        raise ValueError(f"k-min and k-max must satisfy 0 < k-min < k-max, got {a.k_min!r}, {a.k_max!r}")
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     flow = _baseflow(a, _material(a))
     problem, solve = _solve_options(a, PETSc)
@@ -445,10 +442,6 @@ def cmd_critical(a, petsc_argv):
     from . import critical
     _check_solver_args(a)
     lo, hi = a.nubar_window
-    if not (0 <= lo < hi):
-        raise ValueError(f"nubar-window must satisfy 0 <= MIN < MAX, got {lo!r} {hi!r}")
-    if not (isinstance(a.n_scan, int) and 2 <= a.n_scan <= 200):
-        raise ValueError(f"n-scan must be in [2, 200], got {a.n_scan!r}")
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     material = _material(a)
     problem, solve = _solve_options(a, PETSc)
@@ -471,11 +464,10 @@ def cmd_critical(a, petsc_argv):
 def cmd_sweep(a, petsc_argv):
     from . import batch, job, sweep
     work = job.load(a.job_file)
-    _check_output(a.output)
     comm = sweep.world()
     size = comm.Get_size() if comm is not None else 1
     if not (isinstance(a.ranks_per_task, int) and 1 <= a.ranks_per_task <= size and size % a.ranks_per_task == 0):
-        raise ValueError(f"ranks-per-task must divide the {size} MPI rank(s), got {a.ranks_per_task}")
+        raise InputError(f"ranks-per-task must divide the {size} MPI rank(s), got {a.ranks_per_task}")
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     if (PETSc.ScalarType().dtype.kind == "c") == work.problem.real:
         from dataclasses import replace
@@ -505,22 +497,12 @@ def cmd_demo(a, petsc_argv):
     return 0
 
 
-def _check_output(path):
-    if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
-        raise ValueError(f"output folder of {path!r} does not exist")
-
-
 def cmd_atlas(a, petsc_argv):
     from . import atlas, sweep
     material = _material(a)
     grid = atlas.Grid.spaced(tuple(a.theta_range), a.n_theta, tuple(a.nu_wall_range), a.n_nu_wall)
     if grid.nu_wall[-1] >= material.nu_m:
-        raise ValueError(f"nu-wall-range must lie in (0, nu_m = {material.nu_m}), got {a.nu_wall_range}")
-    if not (isinstance(a.n_profiles, int) and 1 <= a.n_profiles <= 50):
-        raise ValueError(f"n-profiles must be in [1, 50], got {a.n_profiles}")
-    from .baseflow import check_angle
-    check_angle(a.profile_theta)
-    _check_output(a.output)
+        raise InputError(f"nu-wall-range must lie in (0, nu_m = {material.nu_m}), got {a.nu_wall_range}")
     comm = sweep.world()
     result = atlas.compute(material, grid, h_max=a.h_max, mapper=sweep.mapper(comm))
     rank = comm.Get_rank() if comm is not None else 0
@@ -547,18 +529,20 @@ def cmd_atlas(a, petsc_argv):
 
 
 def cmd_plot(a, petsc_argv):
+    if os.path.isdir(a.atlas_file):
+        raise InputError(f"FILE {a.atlas_file!r} is a folder: give a file written by granslepc atlas, sweep or mode")
     if not os.path.isfile(a.atlas_file):
-        raise ValueError(f"atlas file {a.atlas_file!r} does not exist")
+        raise InputError(f"FILE {a.atlas_file!r} does not exist")
     import h5py
     from .plot import plot_atlas, plot_mode, plot_sweep
     from .results import MODE_TITLE
     prefix = a.output_prefix or os.path.splitext(a.atlas_file)[0]
-    _check_output(prefix)
+    validate.output("--output-prefix", prefix)
     try:
         with h5py.File(a.atlas_file, "r") as fh:
             title = fh.attrs.get("title")
     except OSError as exc:
-        raise ValueError(f"{a.atlas_file!r} is not an HDF5 file ({exc})") from None
+        raise InputError(f"{a.atlas_file!r} is not an HDF5 file ({exc})") from None
     plotter = {"granslepc sweep": plot_sweep, MODE_TITLE: plot_mode}.get(title, plot_atlas)
     for name in plotter(a.atlas_file, prefix):
         print(f"wrote {name}")
@@ -574,7 +558,7 @@ COMMANDS = {"info": cmd_info, "baseflow": cmd_baseflow, "spectrum": cmd_spectrum
 def _configure_logging(quiet: bool) -> None:
     """Progress and information on stderr from the first MPI rank only (the launcher's rank variable: no MPI
     import needed to know it), warnings from every rank."""
-    rank = int(os.environ.get("OMPI_COMM_WORLD_RANK") or os.environ.get("PMI_RANK") or 0)
+    rank = _rank()
     level = logging.WARNING if quiet or rank != 0 else logging.INFO
     logging.basicConfig(level=level, format=f"granslepc[{rank}] %(levelname)s %(name)s: %(message)s")
     logging.getLogger("granslepc").setLevel(level)
@@ -599,25 +583,60 @@ def main(argv=None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+EXIT_CODES = {0: "done", 1: "internal error (one line; the traceback with --debug)", 2: "bad input, nothing written",
+              3: "no steady flow: (h, nubar) or (theta, nu_wall) outside the steady-flow domain (a physical answer)",
+              4: "the solver did not converge what was asked (no physical mode)", 130: "interrupted (Ctrl-C)",
+              143: "terminated (SIGTERM)"}
+
+
+def _say(message: str) -> None:
+    """One line on stderr, from the first MPI rank only (every rank meets the same error and exits with the
+    same code)."""
+    if _rank() == 0:
+        print(f"granslepc: {message}", file=sys.stderr)
+
+
+def _rank() -> int:
+    return int(os.environ.get("OMPI_COMM_WORLD_RANK") or os.environ.get("PMI_RANK") or 0)
+
+
+def _unused_petsc_options() -> None:
+    """Warn of PETSc options nothing used (a misspelt -eps_* option is otherwise ignored silently)."""
+    petsc = sys.modules.get("petsc4py.PETSc")
+    unused = petsc_env.unused_options(petsc) if petsc is not None else []
+    if unused:
+        _say(f"warning: PETSc options that nothing used (misspelt?): {' '.join(unused)}")
+
+
 def _run(a, petsc_argv) -> int:
     from .baseflow import NoSteadyFlow
     from .eigenmode import ModeNotFound
     try:
-        return COMMANDS[a.command](a, petsc_argv)
+        validate.arguments(a)
+        code = COMMANDS[a.command](a, petsc_argv)
+        _unused_petsc_options()
+        return code
     except KeyboardInterrupt:
-        print("granslepc: interrupted", file=sys.stderr)
+        _say("interrupted")
         return 130
     except ModeNotFound as exc:
-        print(f"granslepc: error: {exc}", file=sys.stderr)
+        _say(f"error: {exc}")
         return 4
-    except (ValueError, NoSteadyFlow, petsc_env.PetscUnavailable) as exc:  # job.JobError is a ValueError
-        print(f"granslepc: error: {exc}", file=sys.stderr)
+    except NoSteadyFlow as exc:
+        _say(f"no steady flow: {exc}")
+        return 3
+    except (InputError, petsc_env.PetscUnavailable) as exc:  # job.JobError is an InputError
+        _say(f"error: {exc}")
         return 2
     except Exception as exc:
         petsc = sys.modules.get("petsc4py.PETSc")
         if petsc is not None and isinstance(exc, petsc.Error):
             options = " ".join(petsc_argv) or "none"
-            print(f"granslepc: error: PETSc rejected the solver settings (PETSc options given: {options}): "
-                  f"{exc}", file=sys.stderr)
+            reason = str(exc).strip().splitlines()[-1].lstrip("[0123456789] ")
+            _say(f"error: PETSc rejected the solver settings (PETSc options given: {options}): {reason}")
             return 2
-        raise
+        if a.debug:
+            raise
+        print(f"granslepc: internal error on rank {_rank()}: {type(exc).__name__}: {exc} (--debug shows the "
+              "traceback)", file=sys.stderr)
+        return 1

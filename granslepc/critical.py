@@ -22,6 +22,7 @@ from scipy.optimize import brentq
 from . import dispersion, inverse
 from .baseflow import BaseFlow, NoSteadyFlow
 from .dispersion import Problem
+from .errors import InputError
 from .model import Material
 
 log = logging.getLogger(__name__)
@@ -134,7 +135,7 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
     of spectrum.compute (sigma_floor defaults to SIGMA_FLOOR)."""
     solve = {"sigma_floor": SIGMA_FLOOR, **solve}
     if not (isinstance(n_scan, int) and n_scan >= 2):
-        raise ValueError(f"n_scan must be an integer >= 2, got {n_scan!r}")
+        raise InputError(f"n_scan must be an integer >= 2, got {n_scan!r}")
     inverse.check_target(h, 0.5 * (window[0] + window[1]), material)
     try:
         lo, hi = domain(material, h, window)

@@ -16,6 +16,7 @@ import scipy.sparse as sps
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from . import chebyshev, finite_difference
+from .errors import InputError
 from .grid import MalikMap, chain_rule
 
 METHODS = ("fd", "cheb")
@@ -42,9 +43,9 @@ class Discretization:
 def discretize(method: str, n: int, z_max: float, z_h: float, order: int = 8) -> Discretization:
     """Nodes and d/dz, d2/dz2 for 'fd' (sparse, given order) or 'cheb' (dense Chebyshev collocation)."""
     if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        raise InputError(f"method must be one of {METHODS}, got {method!r}")
     if not isinstance(n, (int, np.integer)):
-        raise ValueError(f"n must be an integer, got {n!r}")
+        raise InputError(f"n must be an integer, got {n!r}")
     grid = MalikMap(z_max, z_h)
     if method == "fd":
         s, D1s, D2s = finite_difference.derivative_matrices(n, order)

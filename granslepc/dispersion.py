@@ -17,6 +17,7 @@ from scipy.optimize import minimize_scalar
 
 from . import spectrum
 from .baseflow import BaseFlow
+from .errors import InputError
 from .operator import StabilityProblem
 
 log = logging.getLogger(__name__)
@@ -117,13 +118,13 @@ def compute(flow: BaseFlow, ks, nev: int = 2, problem: Problem = Problem(), near
     """
     ks = np.asarray(ks, dtype=float)
     if ks.ndim != 1 or ks.size < 1 or not np.all(np.isfinite(ks)) or ks.min() <= 0 or np.any(np.diff(ks) <= 0):
-        raise ValueError(f"k must be increasing wavenumbers > 0, got {ks.tolist()!r}")
+        raise InputError(f"k must be increasing wavenumbers > 0, got {ks.tolist()!r}")
     if not (isinstance(nev, (int, np.integer)) and nev >= 1):
-        raise ValueError(f"nev must be an integer >= 1, got {nev!r}")
+        raise InputError(f"nev must be an integer >= 1, got {nev!r}")
     if near is not None and len(near) != ks.size:
-        raise ValueError(f"near must hold one list of eigenvalues per k ({ks.size}), got {len(near)}")
+        raise InputError(f"near must hold one list of eigenvalues per k ({ks.size}), got {len(near)}")
     if not 0 <= scout_at < ks.size:
-        raise ValueError(f"scout_at must index the {ks.size} wavenumbers, got {scout_at!r}")
+        raise InputError(f"scout_at must index the {ks.size} wavenumbers, got {scout_at!r}")
     found = {}
     for path in (range(scout_at, ks.size), range(scout_at - 1, -1, -1)):
         trail = [(ks[scout_at], found[scout_at])] if scout_at in found else []

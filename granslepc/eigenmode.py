@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 
 from . import mechanisms, perturbation, spectrum
+from .errors import InputError
 from .operator import StabilityProblem
 
 class ModeNotFound(RuntimeError):
@@ -47,12 +48,12 @@ def compute(problem: StabilityProblem, which: int = 0, nev: int = 2, wavelengths
     **solve), its fields on `wavelengths` wavelengths (n_y points) and n_t times (perturbation.times), and its
     mechanism split at the mode's resolution."""
     if not (isinstance(which, (int, np.integer)) and which >= 0):
-        raise ValueError(f"which (index of the physical mode, rightmost first) must be an integer >= 0, got {which!r}")
+        raise InputError(f"which (index of the physical mode, rightmost first) must be an integer >= 0, got {which!r}")
     if not (isinstance(wavelengths, (int, float)) and 0 < wavelengths <= 100):
-        raise ValueError(f"wavelengths must be in (0, 100], got {wavelengths!r}")
+        raise InputError(f"wavelengths must be in (0, 100], got {wavelengths!r}")
     for name, value, low in (("n_y", n_y, 2), ("n_t", n_t, 1)):
         if not (isinstance(value, (int, np.integer)) and low <= value <= 10000):
-            raise ValueError(f"{name} must be an integer in [{low}, 10000], got {value!r}")
+            raise InputError(f"{name} must be an integer in [{low}, 10000], got {value!r}")
     spec = spectrum.compute(problem, nev=max(nev, which + 1), **solve)
     physical = spec.physical
     if which >= len(physical):

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
+from .errors import InputError
+
 ORDERS = (2, 4, 6, 8, 10)
 
 
@@ -61,7 +63,7 @@ def _matrix(n: int, order: int, derivative: int) -> sps.csr_matrix:
 def derivative_matrices(n: int, order: int):
     """(s, D1, D2): n uniform points on [-1, 1] and sparse d/ds, d2/ds2 of the given order."""
     if order not in ORDERS:
-        raise ValueError(f"finite-difference order must be one of {ORDERS}, got {order!r}")
+        raise InputError(f"finite-difference order must be one of {ORDERS}, got {order!r}")
     if n < order + 3:
-        raise ValueError(f"n must be at least order + 3 = {order + 3} points, got {n}")
+        raise InputError(f"n must be at least order + 3 = {order + 3} points, got {n}")
     return np.linspace(-1.0, 1.0, n), _matrix(n, order, 1), _matrix(n, order, 2)

@@ -9,6 +9,8 @@ import dataclasses
 
 import numpy as np
 
+from .errors import InputError
+
 
 @dataclasses.dataclass(frozen=True)
 class MalikMap:
@@ -17,7 +19,7 @@ class MalikMap:
 
     def __post_init__(self):
         if not (self.z_max > 0 and 0 < self.z_h < self.z_max / 2):
-            raise ValueError(f"the grid map needs 0 < z_h < z_max / 2, got z_h = {self.z_h!r}, "
+            raise InputError(f"the grid map needs 0 < z_h < z_max / 2, got z_h = {self.z_h!r}, "
                              f"z_max = {self.z_max!r}")
 
     @property

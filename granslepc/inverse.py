@@ -19,15 +19,16 @@ import numpy as np
 from . import atlas, baseflow, codegen
 from .atlas import Grid
 from .baseflow import BaseFlow, NoSteadyFlow
+from .errors import InputError
 from .model import Material
 
 log = logging.getLogger(__name__)
 
 def check_target(h: float, nubar: float, material: Material) -> None:
     if not (isinstance(h, (int, float)) and 1.0 <= h < baseflow.Z_LIMIT):
-        raise ValueError(f"h must be in [1, {baseflow.Z_LIMIT:g}) grain diameters, got {h!r}")
+        raise InputError(f"h must be in [1, {baseflow.Z_LIMIT:g}) grain diameters, got {h!r}")
     if not (isinstance(nubar, (int, float)) and 0.0 < nubar < material.nu_m):
-        raise ValueError(f"nubar must be in (0, nu_m = {material.nu_m}), got {nubar!r}")
+        raise InputError(f"nubar must be in (0, nu_m = {material.nu_m}), got {nubar!r}")
 
 
 def _residual(flow: BaseFlow, h: float, nubar: float) -> np.ndarray:
@@ -108,7 +109,7 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
     refined guess (:func:`refined_guess`)."""
     check_target(h, nubar, material)
     if not 1e-12 <= tol <= 1e-2:
-        raise ValueError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
+        raise InputError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
     if guess is not None:
         return continued(material, h, nubar, guess, tol, max_iter)[0]
     try:

@@ -34,6 +34,7 @@ import numpy as np
 
 from . import critical, spectrum
 from .dispersion import Problem
+from .errors import InputError
 from .model import Material
 from .operator import check_scale
 
@@ -46,7 +47,7 @@ SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "bulk_viscosity", "pap
 MAX_TASKS = 100000
 
 
-class JobError(ValueError):
+class JobError(InputError):
     """A job file that cannot be run; the message names the key and what is valid."""
 
 

@@ -12,6 +12,8 @@ import functools
 import numpy as np
 import sympy as sp
 
+from .errors import InputError
+
 FUNCTIONS = ("f0", "f1", "f2", "f3", "f5", "f6", "f7")
 RADIAL_DISTRIBUTIONS = ("lun-savage", "carnahan-starling")
 BULK_VISCOSITIES = ("table1", "lun")
@@ -20,6 +22,7 @@ PAPER_TYPOS = {
     "table2:gamma1": "linearised dissipation gamma_1 (Table 2: l0, m0, N51, N55) without the factor (1-e^2)",
     "eq1:nu": "linearised mass balance (N14) with the printed du0/dz w1 for dnu0/dz w1",
 }
+NU_M_LIMIT = 0.7405  # the densest packing of spheres, pi / sqrt(18) = 0.74048, rounded up
 MAX_ORDER = 3  # highest nu-derivative of the f_i the base flow and operator need
 
 
@@ -49,20 +52,20 @@ class Material:
             object.__setattr__(self, "e_w", self.e)
         unknown = sorted(set(self.paper_typos) - set(PAPER_TYPOS))
         if unknown:
-            raise ValueError(f"paper_typos must be among {sorted(PAPER_TYPOS)}, got {unknown}")
+            raise InputError(f"paper_typos must be among {sorted(PAPER_TYPOS)}, got {unknown}")
         object.__setattr__(self, "paper_typos", tuple(sorted(set(self.paper_typos))))
         for name in ("e", "e_w"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 < value <= 1.0):
-                raise ValueError(f"{name} must be in (0, 1], got {value!r}")
-        if not (isinstance(self.phi, (int, float)) and 0.0 < self.phi < np.inf):
-            raise ValueError(f"phi must be > 0, got {self.phi!r}")
-        if not (isinstance(self.nu_m, (int, float)) and 0.0 < self.nu_m < 1.0):
-            raise ValueError(f"nu_m must be in (0, 1), got {self.nu_m!r}")
+                raise InputError(f"{name} must be in (0, 1], got {value!r}")
+        if not (isinstance(self.phi, (int, float)) and 0.0 < self.phi <= 1.0):
+            raise InputError(f"phi (specularity coefficient) must be in (0, 1], got {self.phi!r}")
+        if not (isinstance(self.nu_m, (int, float)) and 0.0 < self.nu_m <= NU_M_LIMIT):
+            raise InputError(f"nu_m must be in (0, {NU_M_LIMIT}] (at most hexagonal packing), got {self.nu_m!r}")
         if self.g0 not in RADIAL_DISTRIBUTIONS:
-            raise ValueError(f"g0 must be one of {RADIAL_DISTRIBUTIONS}, got {self.g0!r}")
+            raise InputError(f"g0 must be one of {RADIAL_DISTRIBUTIONS}, got {self.g0!r}")
         if self.bulk_viscosity not in BULK_VISCOSITIES:
-            raise ValueError(f"bulk_viscosity must be one of {BULK_VISCOSITIES}, got {self.bulk_viscosity!r}")
+            raise InputError(f"bulk_viscosity must be one of {BULK_VISCOSITIES}, got {self.bulk_viscosity!r}")
 
     @property
     def nu_singular(self) -> float:

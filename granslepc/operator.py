@@ -23,6 +23,7 @@ import scipy.linalg
 from . import linearization as lin
 from . import model
 from .baseflow import BaseFlow
+from .errors import InputError
 from .governing import MECHANISMS
 
 FARFIELDS = ("exact", "paper")
@@ -38,7 +39,7 @@ SCALE_MAX = 100.0  # bound of the mechanism scales (gravity, dissipation)
 def check_scale(name: str, value) -> None:
     """A mechanism scale: finite, in [0, SCALE_MAX]."""
     if not (isinstance(value, (int, float)) and 0.0 <= value <= SCALE_MAX):
-        raise ValueError(f"{name} (scale of the linearised {name}) must be in [0, {SCALE_MAX:g}], got {value!r}")
+        raise InputError(f"{name} (scale of the linearised {name}) must be in [0, {SCALE_MAX:g}], got {value!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,11 +71,11 @@ class StabilityProblem:
 
     def __post_init__(self):
         if not (isinstance(self.k, (int, float)) and math.isfinite(self.k) and self.k > 0):
-            raise ValueError(f"k must be > 0 (transverse wavenumber, in 1/d), got {self.k!r}")
+            raise InputError(f"k must be > 0 (transverse wavenumber, in 1/d), got {self.k!r}")
         if self.kx != 0.0:
-            raise ValueError("kx != 0 is derived symbolically but not solved yet: use kx = 0")
+            raise InputError("kx != 0 is derived symbolically but not solved yet: use kx = 0")
         if self.farfield not in FARFIELDS:
-            raise ValueError(f"farfield must be one of {FARFIELDS}, got {self.farfield!r}")
+            raise InputError(f"farfield must be one of {FARFIELDS}, got {self.farfield!r}")
         for name in ("gravity", "dissipation"):
             check_scale(name, getattr(self, name))
 

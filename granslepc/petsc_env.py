@@ -13,6 +13,8 @@ import json
 import os
 import sys
 
+from .errors import InputError
+
 MIN_VERSION = (3, 18)
 SCALARS = ("real", "complex")
 _CONFIG_ENV = "GRANSLEPC_PETSC_CONFIG"
@@ -67,7 +69,7 @@ def recorded_builds() -> dict:
 def requested_scalar(scalar: str | None = None) -> str | None:
     scalar = scalar or os.environ.get("GRANSLEPC_SCALAR") or None
     if scalar is not None and scalar not in SCALARS:
-        raise ValueError(f"scalar type must be one of {SCALARS} (GRANSLEPC_SCALAR / --scalar), got {scalar!r}")
+        raise InputError(f"scalar type must be one of {SCALARS} (GRANSLEPC_SCALAR / --scalar), got {scalar!r}")
     return scalar
 
 
@@ -133,6 +135,7 @@ def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
         raise PetscUnavailable(f"a {scalar} PETSc build was requested but the importable one "
                                f"(PETSC_DIR={os.environ.get('PETSC_DIR')!r}) is {have}; point PETSC_DIR/"
                                f"SLEPC_DIR at a {scalar} build or run ./run/setup")
+    PETSc.Sys.pushErrorHandler("python")  # errors become PETSc.Error carrying PETSc's trace, not printed by C
     _LOADED.update(scalar=have, modules=(PETSc, SLEPc))
     return PETSc, SLEPc
 

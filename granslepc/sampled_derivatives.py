@@ -26,6 +26,7 @@ import sympy as sp
 from . import codegen, discretization, model, solver, spectrum
 from . import governing as g
 from . import linearization as lin
+from .errors import InputError
 from .operator import WALL_REPLACES, BoundaryRow, StabilityProblem
 
 BASE_FIELDS = {"nu0": lin.NU, "u0": lin.U, "T0": lin.T}   # sampled fields: name -> state symbol
@@ -144,7 +145,7 @@ class SampledProblem:
 
     def __post_init__(self):
         if self.derivatives not in ("sampled", "exact"):
-            raise ValueError(f"derivatives must be 'sampled' or 'exact', got {self.derivatives!r}")
+            raise InputError(f"derivatives must be 'sampled' or 'exact', got {self.derivatives!r}")
 
     @property
     def real(self) -> bool:

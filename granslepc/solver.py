@@ -20,6 +20,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from . import petsc_env
+from .errors import InputError
 
 DIRECT_SOLVERS = ("mumps", "superlu_dist")
 MAX_ABS = 1e6   # eigenvalues beyond this modulus are the infinite ones of the singular B
@@ -130,13 +131,13 @@ def solve_sparse(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, target: co
     options in PETSc's database (-eps_*, -st_*, -pc_*, -mat_*) override every setting made here.
     """
     if direct_solver not in DIRECT_SOLVERS:
-        raise ValueError(f"direct solver must be one of {DIRECT_SOLVERS}, got {direct_solver!r}")
+        raise InputError(f"direct solver must be one of {DIRECT_SOLVERS}, got {direct_solver!r}")
     PETSc, SLEPc = petsc_env.import_petsc(scalar)
     comm = comm or PETSc.COMM_WORLD
     is_real = np.dtype(PETSc.ScalarType).kind != "c"
     target = complex(target)
     if is_real and (np.iscomplexobj(A) and np.any(A.data.imag) or np.iscomplexobj(B) and np.any(B.data.imag)):
-        raise ValueError("a complex operator cannot be solved with a real PETSc build: use the complex build")
+        raise InputError("a complex operator cannot be solved with a real PETSc build: use the complex build")
     equivalent = is_real and target.imag != 0.0
     if equivalent:
         A, B = real_equivalent(A.tocsr(), B.tocsr(), target, n_fields)

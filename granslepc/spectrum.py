@@ -30,6 +30,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from . import discretization, solver
+from .errors import InputError
 from .operator import StabilityProblem, V
 
 GROWTH = 1.5              # resolution step, and n / n_coarse of the error estimate
@@ -86,10 +87,10 @@ def default_z_max(h: float, k: float) -> float:
 
 def check_resolution(method: str, n: int, order: int) -> None:
     if method not in discretization.METHODS:
-        raise ValueError(f"method must be one of {discretization.METHODS}, got {method!r}")
+        raise InputError(f"method must be one of {discretization.METHODS}, got {method!r}")
     minimum = 16 if method == "cheb" else max(40, order + 3)
     if not isinstance(n, (int, np.integer)) or n < minimum:
-        raise ValueError(f"n must be an integer >= {minimum} for method {method!r}, got {n!r}")
+        raise InputError(f"n must be an integer >= {minimum} for method {method!r}, got {n!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -256,14 +257,14 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     """
     check_resolution(method, n, order)
     if not (isinstance(nev, (int, np.integer)) and nev >= 1):
-        raise ValueError(f"nev must be an integer >= 1, got {nev!r}")
+        raise InputError(f"nev must be an integer >= 1, got {nev!r}")
     if not (math.isfinite(sigma_tol) and sigma_tol > 0):
-        raise ValueError(f"sigma_tol must be > 0, got {sigma_tol!r}")
+        raise InputError(f"sigma_tol must be > 0, got {sigma_tol!r}")
     if not (math.isfinite(sigma_floor) and sigma_floor >= 0):
-        raise ValueError(f"sigma_floor must be >= 0, got {sigma_floor!r}")
+        raise InputError(f"sigma_floor must be >= 0, got {sigma_floor!r}")
     n_max = max(N_MAX, n) if n_max is None else n_max
     if n_max < n:
-        raise ValueError(f"n_max must be >= n = {n}, got {n_max}")
+        raise InputError(f"n_max must be >= n = {n}, got {n_max}")
     setup = Setup.of(problem, method, order, z_max, z_h)
     segment = problem.continuum_segment(setup.z_max)
     options = {"scalar": scalar, "comm": comm, "direct_solver": direct_solver}

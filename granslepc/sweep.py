@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from .errors import InputError
+
 log = logging.getLogger(__name__)
 
 
@@ -120,7 +122,7 @@ def dynamic(func, tasks: list, comm=None, ranks_per_task: int = 1, on_done=None,
     result (a group whose rank raises ends the job rather than leaving the others waiting)."""
     size = comm.Get_size() if comm is not None else 1
     if not (isinstance(ranks_per_task, int) and ranks_per_task >= 1 and size % ranks_per_task == 0):
-        raise ValueError(f"ranks-per-task must divide the {size} rank(s), got {ranks_per_task!r}")
+        raise InputError(f"ranks-per-task must divide the {size} rank(s), got {ranks_per_task!r}")
     progress = Progress(len(tasks), label)
     if size == 1:
         for count, task in enumerate(tasks, 1):

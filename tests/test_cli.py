@@ -60,11 +60,14 @@ def test_spectrum_json_and_hdf5(tmp_path):
 @pytest.mark.scalar
 @pytest.mark.parametrize("target", ["-0.03+0.06i", "-0.1"])
 def test_petsc_options_override_and_are_reported(tmp_path, target):
-    """-eps_target (negative, complex), -eps_nev and -eps_ncv are used and shown; an unused option is reported."""
+    """-eps_target (negative, complex), -eps_nev and -eps_ncv are used and shown; an unused option is reported
+    (in the JSON and as a warning); aimed into the continuum, no physical mode: exit 4 unless --allow-partial."""
     from conftest import STATIONARY
     r = run(["spectrum", "--theta", str(STATIONARY[0]), "--nu-wall", str(STATIONARY[1]), "--k", "0.4", "--n", "200",
-             "--json", "-eps_target", target, "-eps_nev", "1", "-eps_ncv", "24", "-eps_foo", "3"], tmp_path)
+             "--json", "-eps_target", target, "-eps_nev", "1", "-eps_ncv", "24", "-eps_foo", "3", "--allow-partial"],
+            tmp_path)
     assert r.returncode == 0, r.stderr
+    assert "warning: PETSc options that nothing used (misspelt?): -eps_foo 3" in r.stderr
     res = json.loads(r.stdout)
     assert res["source"] == "target" and res["nev"] == 1 and res["ncv"] == 24
     assert res["petsc_options_unused"] == ["-eps_foo 3"]
@@ -73,13 +76,16 @@ def test_petsc_options_override_and_are_reported(tmp_path, target):
         assert abs(complex(lead["re"], lead["im"]) - (-0.03509 + 0.06158j)) < 1e-4 and lead["kind"] == "physical"
     else:   # aimed at the real axis inside the continuum: what it finds is the continuum
         assert all(e["kind"] != "physical" or abs(e["im"]) > 1e-3 for e in res["eigenvalues"])
+        strict = run(["spectrum", "--theta", str(STATIONARY[0]), "--nu-wall", str(STATIONARY[1]), "--k", "0.4",
+                      "--n", "200", "-eps_target", target, "-eps_nev", "1"], tmp_path)
+        assert (strict.returncode == 4) == (not any(e["kind"] == "physical" for e in res["eigenvalues"]))
     bad = run(["spectrum", "--theta", str(STATIONARY[0]), "--nu-wall", str(STATIONARY[1]), "--k", "0.4",
                "--n", "100", "-st_type", "nosuch"], tmp_path)
     assert bad.returncode == 2 and "PETSc rejected" in bad.stderr and "-st_type nosuch" in bad.stderr
 
 
-BAD = [(["--e", "1.5"], "e must be in"), (["--e", "0"], "e must be in"), (["--phi", "0"], "phi must be"),
-       (["--nu-wall", "0.7"], "nu_wall"), (["--nu-wall", "0"], "nu_wall"), (["--theta", "95"], "theta must be"),
+BAD = [(["--e", "1.5"], "--e must be a number in (0, 1]"), (["--e", "0"], "--e must be"), (["--phi", "0"], "phi must be"),
+       (["--nu-wall", "0.7"], "nu_wall"), (["--nu-wall", "0"], "--nu-wall must be"), (["--theta", "95"], "theta must be"),
        (["--theta", "0"], "theta must be"), (["--k", "-0.1"], "k must be"), (["--n", "10"], "n must be"),
        (["--method", "spline"], "--method: invalid choice"), (["--paper-typo", "eq9"], "paper_typos must be among")]
 
@@ -119,7 +125,7 @@ def test_atlas_hdf5_and_figures(tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--n-theta", "1"], "n_theta"),
     (["--nu-wall-range", "0.1", "0.7"], "nu-wall-range"),
-    (["--theta-range", "30", "20"], "theta grid"),
+    (["--theta-range", "30", "20"], "--theta-range must satisfy MIN < MAX"),
     (["--phi", "-1"], "phi")])
 def test_atlas_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
     out = tmp_path / "atlas.h5"

@@ -1,0 +1,163 @@
+"""The input-validation layer of the command line: every command's arguments are checked here before any
+computation or file creation (cli._run calls :func:`arguments` first). Each failure is a ValueError whose
+message names the option and its valid range; the library functions keep their own checks for Python use.
+
+Numbers: finite, within RANGES (by argparse dest, for whichever command has the option); pairs (ranges,
+windows) ordered; outputs: a non-empty path whose folder exists and is writable and which is not a
+folder; resolutions: the memory they need (:func:`memory_needed`) within --max-memory.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+from .errors import InputError
+
+PACKING = 0.7405  # model.NU_M_LIMIT (not imported: the validation layer loads no sympy)
+# dest: (low, high, low included, high included, integer, description with units)
+RANGES = {
+    "theta": (0.0, 90.0, False, False, False, "inclination in degrees"),
+    "nu_wall": (0.0, PACKING, False, False, False, "density at the plane"),
+    "h": (1.0, 5000.0, True, False, False, "flow thickness in d"),
+    "nubar": (0.0, PACKING, False, False, False, "mean density"),
+    "tol": (1e-12, 1e-2, True, True, False, "relative tolerance of the inversion"),
+    "e": (0.0, 1.0, False, True, False, "restitution coefficient"),
+    "e_w": (0.0, 1.0, False, True, False, "particle-wall restitution coefficient"),
+    "phi": (0.0, 1.0, False, True, False, "specularity coefficient"),
+    "nu_m": (0.0, PACKING, False, True, False, "maximum solid fraction (at most hexagonal packing)"),
+    "k": (1e-4, 100.0, True, True, False, "wavenumber in 1/d"),
+    "k_min": (1e-4, 100.0, True, True, False, "wavenumber in 1/d"),
+    "k_max": (1e-4, 100.0, True, True, False, "wavenumber in 1/d"),
+    "nk": (1, 10000, True, True, True, "number of wavenumbers"),
+    "nev": (1, 50, True, True, True, "number of modes"),
+    "n": (16, 10 ** 6, True, True, True, "grid points"),
+    "n_max": (16, 10 ** 6, True, True, True, "grid points"),
+    "sigma_tol": (1e-14, 1.0, True, True, False, "relative eigenvalue error target"),
+    "scout_n": (40, 2000, True, True, True, "grid points of the scout"),
+    "gravity": (0.0, 100.0, True, True, False, "scale of gravity"),
+    "dissipation": (0.0, 100.0, True, True, False, "scale of the dissipation"),
+    "z_max": (1.0, 1e6, True, True, False, "domain height in d"),
+    "z_h": (1e-3, 1e6, True, True, False, "height in d below which half the points lie"),
+    "n_scan": (2, 200, True, True, True, "flows scanned"),
+    "which": (0, 49, True, True, True, "index of the physical mode"),
+    "wavelengths": (0.0, 100.0, False, True, False, "wavelengths in y"),
+    "n_y": (2, 10000, True, True, True, "points in y"),
+    "n_t": (1, 10000, True, True, True, "times"),
+    "ranks_per_task": (1, 100000, True, True, True, "MPI ranks per task"),
+    "n_theta": (1, 1000, True, True, True, "grid angles"),
+    "n_nu_wall": (1, 1000, True, True, True, "grid wall densities"),
+    "h_max": (1.0, math.inf, True, True, False, "thickest flow counted, in d (inf: no limit)"),
+    "profile_theta": (0.0, 90.0, False, False, False, "inclination in degrees"),
+    "n_profiles": (1, 50, True, True, True, "profiles"),
+    "max_memory": (0.01, 1e6, True, True, False, "memory limit in GiB"),
+}
+# dest of a pair: the range of each member, and whether MIN < MAX is required
+WINDOW = (0.0, PACKING, True, True, False, "mean density")
+PAIRS = {"theta_range": ((RANGES["theta"],) * 2, True), "nu_wall_range": ((RANGES["nu_wall"],) * 2, True),
+         "nubar_window": ((WINDOW,) * 2, True), "guess": ((RANGES["theta"], RANGES["nu_wall"]), False)}
+OUTPUT_FILES = ("output", "output_prefix")
+OUTPUT_FOLDERS = ("output_dir",)
+MEMORY_FRACTION = 0.8      # default --max-memory: this fraction of the machine's memory
+
+
+def _interval(spec) -> str:
+    low, high, low_in, high_in, integer, what = spec
+    kind = "an integer" if integer else "a number"
+    return f"{kind} in {'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'} ({what})"
+
+
+def number(name: str, value, spec) -> None:
+    """value within spec (a RANGES entry); name is the option as the user wrote it."""
+    low, high, low_in, high_in, integer, _ = spec
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
+    if ok and integer:
+        ok = float(value).is_integer()
+    if ok and not (math.isfinite(value) or (value == math.inf and high == math.inf)):
+        ok = False
+    if ok:
+        ok = (low <= value if low_in else low < value) and (value <= high if high_in else value < high)
+    if not ok:
+        raise InputError(f"{name} must be {_interval(spec)}, got {value!r}")
+
+
+def output(name: str, path, folder: bool = False) -> None:
+    """An output path that can be written: not empty, its folder exists and is writable, and it is not a
+    folder (for a file) or not a file (for a folder)."""
+    if path is None:
+        return
+    if not str(path).strip():
+        raise InputError(f"{name} must be a path, got an empty string")
+    path = os.path.abspath(path)
+    if folder:
+        if os.path.exists(path) and not os.path.isdir(path):
+            raise InputError(f"{name} {path!r} is a file, not a folder")
+        parent = path if os.path.isdir(path) else os.path.dirname(path)
+    else:
+        if os.path.isdir(path):
+            raise InputError(f"{name} {path!r} is a folder: give a file name")
+        parent = os.path.dirname(path)
+    if not os.path.isdir(parent):
+        raise InputError(f"the folder of {name} {path!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"the folder of {name} {path!r} is not writable")
+
+
+def memory_needed(method: str, n: int, order: int = 8) -> float:
+    """Bytes the largest factorisation at n points needs, roughly: Chebyshev: the dense complex LU of the
+    5n x 5n pencil plus its two real matrices; FD: the banded LU (half-bandwidth 5 (order / 2 + 1)) of the
+    real-equivalent form (10 n unknowns) with a fill factor of 4, MUMPS's workspace included."""
+    size = 5 * n
+    if method == "cheb":
+        return 16.0 * size ** 2 + 2 * 8.0 * size ** 2
+    band = 5 * (order // 2 + 1)
+    return 4 * 8.0 * (2 * size) * (2 * 2 * band + 1)
+
+
+def machine_memory() -> float:
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return math.inf
+
+
+def arguments(a) -> None:
+    """Every check that applies to the parsed arguments `a` of any command."""
+    values = vars(a)
+    for dest, spec in RANGES.items():
+        if values.get(dest) is not None:
+            number(_option(dest), values[dest], spec)
+    for dest, (specs, ordered) in PAIRS.items():
+        pair = values.get(dest)
+        if pair is None:
+            continue
+        for value, spec in zip(pair, specs):
+            number(_option(dest), value, spec)
+        if ordered and not pair[0] < pair[1]:
+            raise InputError(f"{_option(dest)} must satisfy MIN < MAX, got {pair[0]!r} {pair[1]!r}")
+    if values.get("k_min") is not None and not (values["k_min"] < values["k_max"] or
+                                                (values["nk"] == 1 and values["k_min"] == values["k_max"])):
+        raise InputError(f"--k-min and --k-max must satisfy k-min < k-max, got {values['k_min']!r}, {values['k_max']!r}")
+    if values.get("n_max") is not None and values["n_max"] < values["n"]:
+        raise InputError(f"--n-max must be >= --n = {values['n']}, got {values['n_max']}")
+    if values.get("z_max") is not None and values.get("z_h") is not None and values["z_h"] >= values["z_max"]:
+        raise InputError(f"--z-h must be < --z-max = {values['z_max']:g}, got {values['z_h']!r}")
+    for dest in OUTPUT_FILES:
+        output(_option(dest), values.get(dest))
+    for dest in OUTPUT_FOLDERS:
+        output(_option(dest), values.get(dest), folder=True)
+    if values.get("method") is not None and values.get("n") is not None:
+        _memory(a)
+
+
+def _memory(a) -> None:
+    from .spectrum import N_MAX
+    n = max(a.n, a.n_max or max(N_MAX, a.n)) if a.method == "fd" else a.n
+    need = memory_needed(a.method, n, a.order)
+    limit = (a.max_memory * 2 ** 30) if a.max_memory is not None else MEMORY_FRACTION * machine_memory()
+    if need > limit:
+        raise InputError(f"--n {a.n} (up to n = {n}) with --method {a.method} needs about {need / 2 ** 30:.3g} GiB, "
+                         f"more than the limit of {limit / 2 ** 30:.3g} GiB (raise it with --max-memory GIB)")
+
+
+def _option(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
