@@ -1,2 +1,48 @@
-"""granslepc: linear stability of rapid granular chute flows (Forterre & Pouliquen, JFM 2002) with PETSc/SLEPc."""
+"""granslepc: linear stability of rapid granular chute flows (Forterre & Pouliquen, JFM 2002) with PETSc/SLEPc.
+
+The Python API in two calls (the modules hold the rest: baseflow, inverse, spectrum, dispersion, critical,
+eigenmode, mechanisms; see the README):
+
+    import granslepc
+    flow = granslepc.flow(h=12.8, nubar=0.13, e=0.6, phi=0.05)      # or flow(theta=21.27, nu_wall=0.0615)
+    result = granslepc.eigenmodes(flow, k=0.2, nev=2)
+    for mode in result.modes:                                         # rightmost first
+        print(mode.sigma, mode.error, mode.kind)
+"""
+from __future__ import annotations
+
 __version__ = "0.1.0"
+__all__ = ["flow", "eigenmodes", "__version__"]
+
+
+def flow(theta: float | None = None, nu_wall: float | None = None, h: float | None = None,
+         nubar: float | None = None, **material):
+    """The steady uniform flow (section 3) of inclination theta (degrees) and density at the plane nu_wall, or
+    of thickness h (grain diameters) and mean density nubar (the inverse map), for the material
+    model.Material(**material) (e, phi, e_w, nu_m, g0, bulk_viscosity, paper_typos; the paper's defaults
+    otherwise). Returns a baseflow.BaseFlow; raises baseflow.NoSteadyFlow outside the steady-flow domain and
+    errors.InputError (a ValueError) for parameters out of range."""
+    from .baseflow import solve
+    from .errors import InputError
+    from .inverse import solve as invert
+    from .model import Material
+    by_angle, by_shape = (theta, nu_wall) != (None, None), (h, nubar) != (None, None)
+    if by_angle == by_shape or None in ((theta, nu_wall) if by_angle else (h, nubar)):
+        raise InputError("give either theta and nu_wall, or h and nubar")
+    material = Material(**material)
+    return solve(material, theta, nu_wall) if by_angle else invert(material, h, nubar)
+
+
+def eigenmodes(flow, k: float, nev: int = 4, **options):
+    """The nev rightmost isolated modes of the transverse perturbations exp(sigma t + i k y) of `flow`
+    (section 4), each resolved to its error: a spectrum.Spectrum whose .modes (rightmost first) have .sigma,
+    .error, .kind ('physical' when within the target) and .fields. Options: those of spectrum.compute (n,
+    sigma_tol, n_max, method, order, target, near, ...) and of operator.StabilityProblem (farfield, real,
+    gravity, dissipation). Uses the PETSc build of petsc_env.import_petsc (real unless GRANSLEPC_SCALAR)."""
+    from . import petsc_env, spectrum
+    from .operator import StabilityProblem
+    PETSc, _ = petsc_env.import_petsc(options.pop("scalar", None))
+    problem_keys = ("farfield", "real", "gravity", "dissipation")
+    settings = {key: options.pop(key) for key in problem_keys if key in options}
+    settings.setdefault("real", PETSc.ScalarType().dtype.kind != "c")
+    return spectrum.compute(StabilityProblem(flow, k, **settings), nev=nev, **options)

@@ -535,15 +535,18 @@ def cmd_plot(a, petsc_argv):
         raise InputError(f"FILE {a.atlas_file!r} does not exist")
     import h5py
     from .plot import plot_atlas, plot_mode, plot_sweep
-    from .results import MODE_TITLE
+    from .results import ATLAS_TITLE, MODE_TITLE, SPECTRUM_TITLE, SWEEP_TITLE
     prefix = a.output_prefix or os.path.splitext(a.atlas_file)[0]
     validate.output("--output-prefix", prefix)
     try:
         with h5py.File(a.atlas_file, "r") as fh:
-            title = fh.attrs.get("title")
+            title = fh.attrs.get("title", ATLAS_TITLE if "theta_deg" in fh else None)
     except OSError as exc:
         raise InputError(f"{a.atlas_file!r} is not an HDF5 file ({exc})") from None
-    plotter = {"granslepc sweep": plot_sweep, MODE_TITLE: plot_mode}.get(title, plot_atlas)
+    plotter = {ATLAS_TITLE: plot_atlas, SWEEP_TITLE: plot_sweep, MODE_TITLE: plot_mode}.get(title)
+    if plotter is None:
+        hint = " (a spectrum file: `granslepc mode` writes a mode file with figures)" if title == SPECTRUM_TITLE else ""
+        raise InputError(f"{a.atlas_file!r} is not an atlas, sweep or mode file{hint}")
     for name in plotter(a.atlas_file, prefix):
         print(f"wrote {name}")
     return 0

@@ -3,29 +3,43 @@
 from __future__ import annotations
 
 import json
+import logging
+import os
+import sys
+
+log = logging.getLogger(__name__)
+UNITS = (r"$\nu_0$", r"$u_0$ / $\sqrt{g d}$", r"$T_0$ / $g d$")   # base-flow axes
+TEX = {"nu": r"\nu", "u": "u", "v": "v", "w": "w", "T": "T"}   # the fields in mathtext
+
+
+def _pyplot():
+    """matplotlib.pyplot, with the headless Agg backend only where nobody chose one (no MPLBACKEND, pyplot not
+    yet imported: a notebook or a script keeps its own)."""
+    import matplotlib
+    if "matplotlib.pyplot" not in sys.modules and not os.environ.get("MPLBACKEND"):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
 
 
 def plot_demo(spectrum, path: str) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     flow = spectrum.problem.baseflow
     z = spectrum.disc.z
     zmax = min(z[-1], 3 * flow.h)
     prof = flow.profiles(z)
     fig, axes = plt.subplots(1, 4, figsize=(14, 4), sharey=True)
-    for ax, key, label in zip(axes[:3], ("nu0", "u0", "T0"), (r"$\nu_0$", r"$u_0$", r"$T_0$")):
+    for ax, key, label in zip(axes[:3], ("nu0", "u0", "T0"), UNITS):
         ax.plot(prof[key], z)
         ax.set_xlabel(label)
-    axes[0].set_ylabel("z / d")
+    axes[0].set_ylabel(r"$z$ / $d$")
     axes[0].axhline(flow.h, ls=":", c="k")
     modes = spectrum.physical or spectrum.modes
     if modes:
         m = modes[0]
-        for field, name in zip(m.fields, ("nu", "u", "v", "w", "T")):
-            axes[3].plot(field.real, z, label=rf"Re $\hat{{{name}}}$")
+        for field, name in zip(m.fields, TEX):
+            axes[3].plot(field.real, z, label=rf"Re $\hat{{{TEX[name]}}}$")
         axes[3].set_title(f"sigma = {m.sigma.real:.5f} {m.sigma.imag:+.5f} i, k = {spectrum.problem.k}")
         axes[3].legend(fontsize=8)
     for ax in axes:
@@ -45,11 +59,8 @@ def plot_atlas(path: str, prefix: str) -> list[str]:
     """Figures 2 and 3 of the paper from an atlas file: contours of constant theta in the (h, nubar) plane
     with the non-inverted zone shaded and the inverted boundary, and the profiles of one row. PNG and PDF."""
     import h5py
-    import matplotlib
     import numpy as np
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     with h5py.File(path, "r") as fh:
         theta, h, nubar = fh["theta_deg"][()], fh["h"][()], fh["nubar"][()]
@@ -76,23 +87,26 @@ def plot_atlas(path: str, prefix: str) -> list[str]:
         ax.legend(fontsize=8)
     ax.set_xlim(0, FIGURE2_H)
     ax.set_ylim(0, 0.45)
-    ax.set_xlabel("h")
+    ax.set_xlabel(r"$h$ / $d$")
     ax.set_ylabel(r"$\bar\nu$")
     ax.set_title(f"steady uniform flows, contours of constant theta (deg); grey: non-inverted "
                  f"(e = {e:g}, phi = {phi:g})", fontsize=8)
     written += _save(fig, f"{prefix}-fig2")
-    if prof is not None and prof["h"].size:
+    if prof is not None and prof["profile_h"].size:
         fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharey=True)
-        for m in range(prof["h"].size):
-            label = f"h = {prof['h'][m]:.3g}, nubar = {prof['nubar'][m]:.3g}"
+        for m in range(prof["profile_h"].size):
+            label = f"h = {prof['profile_h'][m]:.3g}, nubar = {prof['profile_nubar'][m]:.3g}"
             for ax, key in zip(axes, ("nu0", "u0", "T0")):
                 ax.plot(prof[key][m], prof["z"], label=label)
-        for ax, key in zip(axes, (r"$\nu_0$", r"$u_0$", r"$T_0$")):
+        for ax, key in zip(axes, UNITS):
             ax.set_xlabel(key)
-        axes[0].set_ylabel("z")
+        axes[0].set_ylabel(r"$z$ / $d$")
         axes[0].legend(fontsize=7)
         fig.suptitle(f"profiles at theta = {prof_theta:g} deg (e = {e:g}, phi = {phi:g})")
         written += _save(fig, f"{prefix}-fig3")
+    else:
+        log.warning("figure 3 not drawn: the atlas file holds no steady-flow profiles at its profile angle "
+                    "(atlas --profile-theta)")
     return written
 
 
@@ -114,12 +128,9 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
     mode against k), and, where it holds critical searches, the marginal curve in the (h, nubar) plane with
     stationary and propagating marginal modes and the paper's points A, B, C (figures 4, 11, 12) and
     lambda_c / h against h (figure 6). PNG and PDF."""
-    import matplotlib
     import numpy as np
     import xarray as xr
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     written = []
     with xr.open_dataset(path, engine="h5netcdf") as ds:
@@ -167,21 +178,15 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
     return written
 
 
-TEX = {"nu": r"\nu", "u": "u", "v": "v", "w": "w", "T": "T"}
-
-
 def plot_mode(path: str, prefix: str) -> list[str]:
     """From a mode file: the real parts of the five eigenfunctions against z (paper figure 7); the transverse
     velocity (v1, w1) as arrows with the free surface, and maps of u1, nu1, T1 (figures 8, 10, 12); mu(y) with
     w1 at the surface (figure 9); the spectrum in the complex plane by kind; the mechanism shares. PNG and PDF."""
-    import matplotlib
     import numpy as np
     import xarray as xr
 
     from .spectrum import FIELD_NAMES, KINDS
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     written = []
     with xr.open_dataset(path, engine="h5netcdf") as ds:

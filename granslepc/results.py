@@ -3,19 +3,29 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import datetime
+import functools
 import json
 import math
+import os
+import subprocess
 import sys
 
 import numpy as np
 
 from . import __version__
+from .errors import InputError
 from .files import atomic_path
 
 
 def provenance(extra: dict | None = None) -> dict:
-    """granslepc/PETSc/SLEPc versions, scalar type and the command line."""
-    out = {"granslepc_version": __version__, "command_line": " ".join(sys.argv), "python": sys.version.split()[0]}
+    """granslepc/PETSc/SLEPc versions, scalar type, the command line, the creation time (UTC) and the git
+    commit of the package's checkout (where it is one)."""
+    out = {"granslepc_version": __version__, "command_line": " ".join(sys.argv), "python": sys.version.split()[0],
+           "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+    commit = git_commit()
+    if commit:
+        out["git_commit"] = commit
     petsc = sys.modules.get("petsc4py.PETSc")
     slepc = sys.modules.get("slepc4py.SLEPc")
     if petsc is not None:
@@ -24,6 +34,60 @@ def provenance(extra: dict | None = None) -> dict:
     if slepc is not None:
         out["slepc_version"] = ".".join(map(str, slepc.Sys.getVersion()))
     out.update(extra or {})
+    return out
+
+
+SIGMA_UNITS = "sqrt(g/d)"
+SPECTRUM_TITLE, ATLAS_TITLE, SWEEP_TITLE, MODE_TITLE = ("granslepc spectrum", "granslepc atlas", "granslepc sweep",
+                                                        "granslepc mode")
+
+
+@functools.lru_cache(maxsize=None)
+def git_commit() -> str | None:
+    """HEAD of the git checkout holding this package ('+dirty' with local changes), or None."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        head = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty else "")
+
+
+def open(path: str, group: str | None = None):  # noqa: A001 (granslepc.results.open, as the issue names it)
+    """Any granslepc result file (spectrum, atlas, sweep, mode) as an xarray Dataset (engine h5netcdf);
+    `group`: a sub-group of a spectrum file (eigenfunctions, baseflow, rejected) or of an atlas (profiles)."""
+    import builtins
+
+    import xarray as xr
+    if not os.path.isfile(path):
+        raise InputError(f"result file {path!r} does not exist")
+    with builtins.open(path, "rb") as fh:
+        if fh.read(8) != b"\x89HDF\r\n\x1a\n":
+            raise InputError(f"{path!r} is not an HDF5 file")
+    return xr.open_dataset(path, engine="h5netcdf", group=group)
+
+
+PARTS = {"real": "real", "imag": "imaginary"}
+
+
+def cf_variables(data: dict) -> dict:
+    """xarray variables {name: (dims, values, attrs)} made CF-complete: numeric variables without units get
+    units "1" (dimensionless, flags, counts), and each complex variable is followed by its real and imaginary
+    parts NAME_real, NAME_imag (netCDF-C readers, e.g. netCDF4 and ncdump, do not see HDF5 complex types)."""
+    out = {}
+    for name, (dims, values, attrs) in data.items():
+        kind = np.asarray(values).dtype.kind
+        if "units" not in attrs and kind in "biufc":
+            attrs = {"units": "1", **attrs}
+        out[name] = (dims, values, attrs)
+        if kind == "c":
+            for part in ("real", "imag"):
+                out[f"{name}_{part}"] = (dims, getattr(np.asarray(values), part),
+                                         {**attrs, "long_name": f"{PARTS[part]} part of {attrs.get('long_name', name)}"})
     return out
 
 
@@ -42,8 +106,10 @@ def finite(value, digits: int | None = None):
 
 
 def _attrs(group, values: dict):
+    """Attributes; dicts, lists and tuples as JSON; None left out."""
     for key, value in values.items():
-        group.attrs[key] = json.dumps(value) if isinstance(value, (dict, list, tuple)) or value is None else value
+        if value is not None:
+            group.attrs[key] = json.dumps(value) if isinstance(value, (dict, list, tuple)) else value
 
 
 @contextlib.contextmanager
@@ -63,74 +129,122 @@ def write_spectrum(path: str, spectrum, params: dict) -> None:
     z = spectrum.disc.z
     modes = spectrum.modes
     with _atomic(path) as fh:
-        _attrs(fh, provenance({**params, **dataclasses.asdict(flow.material), **flow.summary(),
-                               **{f"solver_{k}": v for k, v in spectrum.info.items()}}))
+        _attrs(fh, provenance({"title": SPECTRUM_TITLE, **params, **dataclasses.asdict(flow.material),
+                               **flow.summary(), **{f"solver_{k}": v for k, v in spectrum.info.items()}}))
         zs = fh.create_dataset("z", data=z)
-        zs.attrs.update({"units": "d (grain diameters)", "long_name": "height above the plane"})
+        zs.attrs.update({"units": "d", "long_name": "height above the plane (grain diameters)"})
         zs.make_scale("z")
         ms = fh.create_dataset("mode", data=np.arange(len(modes)))
-        ms.attrs["long_name"] = "mode index, rightmost first"
+        ms.attrs.update({"long_name": "mode index, rightmost first", "units": "1"})
         ms.make_scale("mode")
-        per_mode = {"eigenvalues": (np.array([m.sigma for m in modes], dtype=complex), "sigma, Im >= 0 (its "
-                                    "conjugate is the mirror mode)", "sqrt(g/d)"),
-                    "eigenvalue_error": (np.array([m.error for m in modes]), "|sigma(n) - sigma(n/1.5)|", "sqrt(g/d)"),
-                    "residual": (np.array([m.residual for m in modes]), "relative residual", "1"),
-                    "kind": (np.array([KINDS.index(m.kind) for m in modes], dtype=np.int8), "mode kind", "1"),
-                    "physical": (np.array([m.physical for m in modes], dtype=bool), "kind == physical", "1")}
-        for name, (data, long_name, units) in per_mode.items():
-            ds = fh.create_dataset(name, data=data)
-            ds.attrs.update({"long_name": long_name, "units": units})
-            ds.dims[0].attach_scale(ms)
-        fh["kind"].attrs.update({"flag_values": np.arange(len(KINDS), dtype=np.int8), "flag_meanings": " ".join(KINDS)})
-        ef = fh.create_group("eigenfunctions")
-        for i, name in enumerate(FIELD_NAMES):
-            ds = ef.create_dataset(name, data=np.array([m.fields[i] for m in modes], dtype=complex).reshape(len(modes), z.size))
-            ds.attrs.update({"long_name": f"{name}^(z), normalised to max |velocity| = 1", "units": "1"})
-            ds.dims[0].attach_scale(ms)
-            ds.dims[1].attach_scale(zs)
+        def table(group, entries: dict, scales):
+            """Datasets {name: (values, long_name, units)} over the dimension scales, complex ones with parts."""
+            rows = {name: (None, data, {"long_name": long_name, "units": units})
+                    for name, (data, long_name, units) in entries.items()}
+            for name, (_, data, attrs) in cf_variables(rows).items():
+                ds = group.create_dataset(name, data=data)
+                ds.attrs.update(attrs)
+                for axis, scale in enumerate(scales):
+                    ds.dims[axis].attach_scale(scale)
+
+        table(fh, {"eigenvalues": (np.array([m.sigma for m in modes], dtype=complex),
+                                   "sigma, Im >= 0 (its conjugate is the mirror mode)", SIGMA_UNITS),
+                   "eigenvalue_error": (np.array([m.error for m in modes]), "|sigma(n) - sigma(n/1.5)|", SIGMA_UNITS),
+                   "residual": (np.array([m.residual for m in modes]), "relative residual", "1"),
+                   "kind": (np.array([KINDS.index(m.kind) for m in modes], dtype=np.int8), "mode kind", "1"),
+                   "physical": (np.array([m.physical for m in modes], dtype=np.int8), "kind == physical (1) or not (0)",
+                                "1")}, [ms])
+        fh["kind"].attrs.update(_flags(KINDS))
+        table(fh.create_group("eigenfunctions"),
+              {name: (np.array([m.fields[i] for m in modes], dtype=complex).reshape(len(modes), z.size),
+                      f"{name}^(z), normalised to max |velocity| = 1", "1") for i, name in enumerate(FIELD_NAMES)},
+              [ms, zs])
         rejected = fh.create_group("rejected")
-        rejected["sigma"] = np.array([m.sigma for m in spectrum.rejected], dtype=complex)
-        rejected["error"] = np.array([m.error for m in spectrum.rejected])
-        rejected["kind"] = np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8)
-        rejected["kind"].attrs.update({"flag_values": np.arange(len(KINDS), dtype=np.int8),
-                                       "flag_meanings": " ".join(KINDS)})
-        rejected["n"] = np.array([m.n for m in spectrum.rejected], dtype=np.int64)
+        rs = rejected.create_dataset("eigenvalue", data=np.arange(len(spectrum.rejected)))
+        rs.attrs.update({"long_name": "index of a rejected eigenvalue", "units": "1"})
+        rs.make_scale("eigenvalue")
+        table(rejected, {"sigma": (np.array([m.sigma for m in spectrum.rejected], dtype=complex), "rejected eigenvalue",
+                                   SIGMA_UNITS),
+                         "error": (np.array([m.error for m in spectrum.rejected]), "|sigma(n) - sigma(n/1.5)|",
+                                   SIGMA_UNITS),
+                         "kind": (np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8), "kind", "1"),
+                         "n": (np.array([m.n for m in spectrum.rejected], dtype=np.int64), "resolution", "1")}, [rs])
+        rejected["kind"].attrs.update(_flags(KINDS))
         fh.attrs["continuum_segment"] = np.array([c.real for c in spectrum.continuum])
         base = fh.create_group("baseflow")
         for key, value in flow.profiles(z).items():
             if key != "z":
                 base[key] = value
+                base[key].attrs.update({"long_name": f"base flow {key}(z)", "units": BASE_UNITS.get(key, "1")})
                 base[key].dims[0].attach_scale(zs)
 
 
+BASE_UNITS = {"nu0": "1", "u0": "sqrt(g d)", "T0": "g d", "dT0": "g", "dnu0": "1/d", "du0": "sqrt(g/d)",
+              "d2T0": "g/d"}
+
+
+def _flags(names) -> dict:
+    """CF flag attributes of an int8 code over `names`."""
+    return {"flag_values": np.arange(len(names), dtype=np.int8),
+            "flag_meanings": " ".join(str(n).replace(" ", "_") for n in names)}
+
+
+ATLAS_UNITS = {"h": ("d", "flow thickness (1 % of the maximum density)"), "nubar": ("1", "mean density over [0, h]"),
+               "u_slip": ("sqrt(g d)", "slip velocity u0(0)"), "T_wall": ("g d", "temperature at the plane T0(0)"),
+               "nu_max": ("1", "maximum density"), "z_nu_max": ("d", "height of the maximum density"),
+               "dnu_wall": ("1/d", "density gradient at the plane dnu0/dz(0)")}
+
+
 def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
-    """One dataset per quantity over the (theta, nu0(0)) grid with dimension scales; the existence range,
-    the inverted boundary and the figure-3 profiles; parameters and provenance as attributes."""
+    """One dataset per quantity over the (theta_deg, nu_wall) grid with dimension scales; status as CF flags;
+    the existence range, the inverted boundary (over boundary_point, boundary_column) and the figure-3
+    profiles (group profiles: over profile and z); parameters and provenance as attributes."""
     from .atlas import STATUS
     with _atomic(path) as fh:
-        _attrs(fh, provenance({**params, **dataclasses.asdict(atlas.material), "rtol": atlas.rtol, "status_codes": list(STATUS),
+        _attrs(fh, provenance({"title": ATLAS_TITLE, **params, **dataclasses.asdict(atlas.material), "rtol": atlas.rtol,
                                **{k: v for k, v in atlas.summary().items() if k != "inverted_boundary"}}))
-        theta = fh.create_dataset("theta_deg", data=np.asarray(atlas.grid.theta_deg))
-        nu = fh.create_dataset("nu_wall", data=np.asarray(atlas.grid.nu_wall))
-        theta.make_scale("theta_deg")
-        nu.make_scale("nu_wall")
-        data = {"status": atlas.status.astype(np.int8), "inverted": atlas.inverted, **atlas.table}
-        for name, value in data.items():
+
+        def scale(group, name, values, units, long_name):
+            ds = group.create_dataset(name, data=np.asarray(values))
+            ds.attrs.update({"units": units, "long_name": long_name})
+            ds.make_scale(name)
+            return ds
+
+        theta = scale(fh, "theta_deg", atlas.grid.theta_deg, "degree", "inclination")
+        nu = scale(fh, "nu_wall", atlas.grid.nu_wall, "1", "density at the plane nu0(0)")
+        data = {"status": (atlas.status.astype(np.int8), "1", "steady flow found (flow) or why not"),
+                "inverted": (atlas.inverted.astype(np.int8), "1", "density profile inverted (1) or not (0)"),
+                **{name: (value, *ATLAS_UNITS[name]) for name, value in atlas.table.items()}}
+        for name, (value, units, long_name) in data.items():
             ds = fh.create_dataset(name, data=value)
+            ds.attrs.update({"units": units, "long_name": long_name})
             ds.dims[0].attach_scale(theta)
             ds.dims[1].attach_scale(nu)
-        fh["status"].attrs["codes"] = json.dumps(list(STATUS))
-        fh["inverted_boundary"] = np.array(atlas.boundary or [], float).reshape(-1, 4)
-        fh["inverted_boundary"].attrs["columns"] = json.dumps(["theta_deg", "nu_wall", "h", "nubar"])
-        fh["failures"] = json.dumps(atlas.failures)
+        fh["status"].attrs.update(_flags(STATUS))
+        boundary = np.array(atlas.boundary or [], float).reshape(-1, 4)
+        point = scale(fh, "boundary_point", np.arange(boundary.shape[0]), "1", "point of the inverted boundary")
+        column = scale(fh, "boundary_column", np.arange(4), "1", "0: theta_deg, 1: nu_wall, 2: h, 3: nubar")
+        ds = fh.create_dataset("inverted_boundary", data=boundary)
+        ds.attrs.update({"units": "degree, 1, d, 1 by column", "long_name": "boundary of inverted density profiles",
+                         "columns": json.dumps(["theta_deg", "nu_wall", "h", "nubar"])})
+        ds.dims[0].attach_scale(point)
+        ds.dims[1].attach_scale(column)
+        fh.attrs["failures"] = json.dumps(atlas.failures)
         if profiles is not None:
             g = fh.create_group("profiles")
-            g.attrs["theta_deg"] = profiles["theta_deg"]
-            for key in ("z", "nu_wall", "h", "nubar", "nu0", "u0", "T0"):
-                g[key] = profiles[key]
-
-
-SIGMA_UNITS = "sqrt(g/d)"
+            g.attrs.update({"theta_deg": profiles["theta_deg"], "long_name": "figure-3 profiles at one angle"})
+            z = scale(g, "z", profiles["z"], "d", "height above the plane")
+            index = scale(g, "profile", np.arange(len(profiles["h"])), "1", "profile index")
+            for key, units, long_name in (("nu_wall", "1", "density at the plane"), ("h", "d", "flow thickness"),
+                                          ("nubar", "1", "mean density")):
+                ds = g.create_dataset(f"profile_{key}", data=profiles[key])
+                ds.attrs.update({"units": units, "long_name": long_name})
+                ds.dims[0].attach_scale(index)
+            for key in ("nu0", "u0", "T0"):
+                ds = g.create_dataset(key, data=profiles[key])
+                ds.attrs.update({"units": BASE_UNITS[key], "long_name": f"base flow {key}(z)"})
+                ds.dims[0].attach_scale(index)
+                ds.dims[1].attach_scale(z)
 
 
 def write_sweep(path: str, job, records: dict, params: dict) -> None:
@@ -143,7 +257,7 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
     from .batch import STATUS
     from .spectrum import KINDS
     data, coords = {}, {}
-    attrs = {"title": "granslepc sweep", "job_toml": job.text,
+    attrs = {"title": SWEEP_TITLE, "job_toml": job.text,
              "task_seconds": json.dumps({str(i): r.get("seconds") for i, r in sorted(records.items())}), "status_codes": " ".join(s.replace(" ", "_") for s in STATUS),
              "conventions_note": "sigma: growth rate + i frequency of exp(sigma t + i k y); Im >= 0 (the conjugate "
                                  "is the mirror mode)",
@@ -247,8 +361,8 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                                                   for t in crit_tasks}),
                                   {"long_name": "sign changes of max_k Re sigma that are jumps between mode branches "
                                                 "(no marginal point; JSON)"})
-    ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
-                    coords={k: xr.Variable(*v) for k, v in coords.items()}, attrs=attrs)
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in cf_variables(data).items()},
+                    coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)
 
@@ -271,9 +385,6 @@ def _flow_attrs(name):
             "nubar": {"units": "1", "long_name": "mean solid fraction over [0, h]"},
             "theta": {"units": "degree", "long_name": "inclination"},
             "nu_wall": {"units": "1", "long_name": "solid fraction at the plane nu0(0)"}}[name]
-
-
-MODE_TITLE = "granslepc mode"
 
 
 def write_mode(path: str, mode, params: dict) -> None:
@@ -301,7 +412,7 @@ def write_mode(path: str, mode, params: dict) -> None:
                             {"units": "1", "long_name": f"perturbation Re[{name}^(z) exp(sigma t + i k y)]"})
     for key, value in flow.profiles(mode.z).items():
         if key != "z":
-            data[f"base_{key}"] = (("z",), value, {"long_name": f"base flow {key}(z)"})
+            data[f"base_{key}"] = (("z",), value, {"units": BASE_UNITS.get(key, "1"), "long_name": f"base flow {key}(z)"})
     sigma_units = {"units": SIGMA_UNITS}
     share = np.array(list(mode.split.shares.values()), dtype=complex)
     data.update({
@@ -327,7 +438,7 @@ def write_mode(path: str, mode, params: dict) -> None:
     attrs = {"title": MODE_TITLE, "statements": json.dumps(finite(mode.statements)),
              **{k: (json.dumps(finite(v)) if isinstance(v, (dict, list, tuple)) or v is None else v)
                 for k, v in provenance(info).items()}}
-    ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
-                    coords={k: xr.Variable(*v) for k, v in coords.items()}, attrs=attrs)
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in cf_variables(data).items()},
+                    coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)

@@ -8,7 +8,6 @@ sub-communicator (batch jobs). Without a communicator (or with one rank) both ru
 from __future__ import annotations
 
 import logging
-import sys
 import time
 
 import numpy as np
@@ -38,8 +37,8 @@ def run(func, tasks: list, comm=None, label: str = "sweep", progress: bool = Tru
         if progress and rank == 0:
             elapsed = time.perf_counter() - start
             eta = elapsed / count * (len(mine) - count)
-            print(f"{label}: {count}/{len(mine)} tasks of rank 0 done ({len(tasks)} on {size} rank(s)), "
-                  f"{elapsed:.0f} s elapsed, ~{eta:.0f} s to go", file=sys.stderr, flush=True)
+            log.info("%s: %d/%d tasks of rank 0 done (%d on %d rank(s)), %.0f s elapsed, ~%.0f s to go", label,
+                     count, len(mine), len(tasks), size, elapsed, eta)
     if size > 1:
         merged = {}
         for part in comm.allgather(done):

@@ -25,3 +25,29 @@ def petsc():
 @pytest.fixture(scope="session")
 def is_real(petsc):
     return petsc.ScalarType().dtype.kind != "c"
+
+
+def assert_conventions(path, groups=(None,)):
+    """A result file that netCDF/CF readers take as it is: granslepc.results.open and xarray with the netCDF4
+    engine (where installed) open every group without phony dimensions; every variable has a long name and,
+    unless it is text, units; complex variables come with their _real and _imag parts (netCDF-C does not see complex types); the
+    provenance holds the creation time."""
+    import importlib.util
+
+    import numpy as np
+
+    from granslepc import results
+    engines = ["h5netcdf"] + (["netcdf4"] if importlib.util.find_spec("netCDF4") else [])
+    for group in groups:
+        for engine in engines:
+            with (results.open(path, group=group) if engine == "h5netcdf" else
+                  __import__("xarray").open_dataset(path, engine=engine, group=group)) as ds:
+                assert not [d for d in ds.dims if str(d).startswith("phony_dim")], (group, engine, ds.dims)
+                for name, var in ds.variables.items():
+                    assert "long_name" in var.attrs, (group, engine, name)
+                    assert "units" in var.attrs or var.dtype.kind in "OSU", (group, engine, name)   # text: no units
+                    if np.iscomplexobj(var.values):
+                        assert f"{name}_real" in ds and f"{name}_imag" in ds, name
+                        assert np.array_equal(ds[f"{name}_imag"].values, var.values.imag, equal_nan=True)
+                if group is None:
+                    assert "created" in ds.attrs and ds.attrs["granslepc_version"]

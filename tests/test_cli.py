@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from conftest import POINT_B
+from conftest import POINT_B, assert_conventions
 
 GRANSLEPC = [sys.executable, "-m", "granslepc"]
 
@@ -55,6 +55,7 @@ def test_spectrum_json_and_hdf5(tmp_path):
                     "solver_n", "method", "theta_deg", "nu_wall", "paper_typos", "continuum_segment"):
             assert key in fh.attrs, key
         assert json.loads(fh.attrs["paper_typos"]) == []
+    assert_conventions(out, (None, "eigenfunctions", "baseflow", "rejected"))
 
 
 @pytest.mark.scalar
@@ -116,6 +117,8 @@ def test_atlas_hdf5_and_figures(tmp_path):
         assert fh["h"].shape == (3, 4) and fh["h"].dims[0][0].name == "/theta_deg"
         assert fh["nubar"].dims[1][0].name == "/nu_wall" and fh["profiles/nu0"].shape[0] >= 1
         assert fh.attrs["granslepc_version"] and fh.attrs["e"] == 0.6
+        assert fh["status"].attrs["flag_meanings"].split()[0] == "flow"
+    assert_conventions(out, (None, "profiles"))
     r = run(["plot", str(out), "-o", str(tmp_path / "fig")], tmp_path)
     assert r.returncode == 0, r.stderr
     for name in ("fig-fig2.png", "fig-fig2.pdf", "fig-fig3.png", "fig-fig3.pdf"):

@@ -66,7 +66,7 @@ def test_bad_mechanism_scale_is_refused():
 def test_cli_dispersion_json_and_bad_range(capsys):
     rc = cli.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.3",
                    "--k-max", "0.2", "--json"])
-    assert rc == 2 and "k-min and k-max" in capsys.readouterr().err
+    assert rc == 2 and "--k-min and --k-max" in capsys.readouterr().err
     rc = cli.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.2",
                    "--k-max", "0.3", "--nk", "2", "--nev", "1", "--json", "--quiet"])
     out = json.loads(capsys.readouterr().out)

@@ -9,7 +9,7 @@ import pytest
 from granslepc import eigenmode, perturbation
 from granslepc.operator import StabilityProblem
 
-from conftest import POINT_B, flow
+from conftest import POINT_B, assert_conventions, flow
 from test_cli import run
 
 
@@ -79,6 +79,7 @@ def test_mode_command_file_and_figures(tmp_path):
         assert complex(ds.sigma.values) == pytest.approx(sigma, rel=1e-12)
         assert list(ds.mechanism.values) == [m["term"] for m in summary["mechanisms"]]
         assert ds.attrs["title"] == "granslepc mode"
+    assert_conventions(out)
     r = run(["plot", str(out), "-o", str(tmp_path / "b")], tmp_path)
     assert r.returncode == 0, r.stderr
     for name in ("eigenfunctions", "fields", "surface", "spectrum", "mechanisms"):
@@ -92,5 +93,5 @@ def test_no_physical_mode_exits_4_and_writes_nothing(tmp_path):
     """A target no mode meets at the resolution allowed: a solver answer (4), not bad input (2)."""
     out = tmp_path / "m.h5"
     r = run(["mode", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2", "--n", "200",
-             "--n-max", "200", "--nev", "1", "--sigma-tol", "1e-15", "-o", str(out)], tmp_path)
+             "--n-max", "200", "--nev", "1", "--sigma-tol", "1e-14", "-o", str(out)], tmp_path)
     assert r.returncode == 4 and "physical mode" in r.stderr and not out.exists()

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import POINT_B, flow
+from conftest import POINT_B, assert_conventions, flow
 from granslepc import cli, dispersion, job
 
 JOB = f"""
@@ -176,6 +176,7 @@ def test_a_task_without_steady_flow_is_recorded_and_the_job_goes_on(tmp_path):
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.status.values.tolist() == [[1]] and "no steady flow at theta = 5" in str(ds.message.values[0, 0])
     assert np.isnan(ds.sigma.values).all() and (ds.kind.values == -1).all()
+    assert_conventions(out)
 
 
 @pytest.mark.slow
