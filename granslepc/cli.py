@@ -73,29 +73,31 @@ def parse_sigma(text) -> complex:
 
 
 def _material_only(p):
-    from .model import PAPER_TYPOS
+    from .model import BULK_VISCOSITIES, PAPER_TYPOS, RADIAL_DISTRIBUTIONS
     g = p.add_argument_group("material (paper section 2)")
     g.add_argument("--e", type=float, default=0.6, help="restitution coefficient, 0 < e <= 1 (default 0.6)")
     g.add_argument("--e-w", type=float, default=None, help="particle-wall restitution (default: e)")
-    g.add_argument("--phi", type=float, default=0.05, help="wall parameter phi > 0 (default 0.05)")
+    g.add_argument("--phi", type=float, default=0.05, help="specularity coefficient phi of the wall (default 0.05)")
     g.add_argument("--nu-m", type=float, default=0.6, help="maximum solid fraction (default 0.6)")
-    g.add_argument("--g0", default="lun-savage", help="radial distribution: lun-savage | carnahan-starling")
-    g.add_argument("--bulk-viscosity", default="table1", help="f0: table1 (paper) | lun (Lun et al. 1984)")
-    g.add_argument("--paper-typo", action="append", default=[], metavar="NAME", dest="paper_typos",
+    g.add_argument("--g0", default="lun-savage", choices=RADIAL_DISTRIBUTIONS,
+                   help="radial distribution g0 (default lun-savage)")
+    g.add_argument("--bulk-viscosity", default="table1", choices=BULK_VISCOSITIES,
+                   help="f0: table1 (the paper's, default) or lun (Lun et al. 1984)")
+    g.add_argument("--paper-typo", action="append", default=[], dest="paper_typos", choices=sorted(PAPER_TYPOS),
                    help="use this printed (erroneous) equation of the paper instead of the derived one, to test "
-                        "what the paper's code may have carried (repeatable): " + ", ".join(PAPER_TYPOS))
+                        "what the paper's code may have carried (repeatable; default: none, the physics)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
 def _material_args(p):
     _material_only(p)
     b = p.add_argument_group("base flow: either --theta and --nu-wall, or --h and --nubar")
-    b.add_argument("--theta", type=float, help="inclination in degrees, 0 < theta < 90")
-    b.add_argument("--nu-wall", type=float, help="density at the plane nu0(0), 0 < nu_wall < nu_m")
-    b.add_argument("--h", type=float, help="flow thickness (1%% of max density), in grain diameters")
+    b.add_argument("--theta", type=float, help="inclination of the plane")
+    b.add_argument("--nu-wall", type=float, help="density at the plane nu0(0), below nu_m")
+    b.add_argument("--h", type=float, help="flow thickness (where the density falls to 1%% of its maximum)")
     b.add_argument("--nubar", type=float, help="mean density over [0, h]")
     b.add_argument("--guess", type=float, nargs=2, metavar=("THETA", "NU_WALL"),
-                   help="starting point of the (h, nubar) inversion")
+                   help="starting point (theta, nu_wall) of the (h, nubar) inversion (default: the shipped table)")
     b.add_argument("--tol", type=float, default=1e-8, help="relative tolerance on (h, nubar) (default 1e-8)")
 
 
@@ -111,9 +113,9 @@ def _atlas_args(p):
     g.add_argument("--h-max", type=float, default=float("inf"),
                    help="thickest flow counted in the existence range (default: no limit, the paper's "
                         "definition; 30 for the window of figure 2)")
-    g.add_argument("--profile-theta", type=float, default=20.5, help="angle of the figure-3 profiles (20.5)")
+    g.add_argument("--profile-theta", type=float, default=20.5, help="angle of the figure-3 profiles (default 20.5)")
     g.add_argument("--n-profiles", type=int, default=6, help="profiles drawn at that angle (default 6)")
-    p.add_argument("-o", "--output", help="HDF5 atlas file")
+    p.add_argument("-o", "--output", help="path of the HDF5 atlas file")
 
 
 def _solver_args(p, nev: int):
@@ -130,7 +132,7 @@ def _solver_args(p, nev: int):
                    help=f"points of the dense scout that locates the candidates (default {SCOUT_N})")
     g.add_argument("--method", default="fd", choices=("fd", "cheb"),
                    help="fd: sparse FD + SLEPc (default); cheb: dense Chebyshev collocation (the paper's)")
-    g.add_argument("--order", type=int, default=8, help="finite-difference order: 2, 4, 6, 8, 10 (default 8)")
+    g.add_argument("--order", type=int, default=8, choices=(2, 4, 6, 8, 10), help="finite-difference order (default 8)")
     g.add_argument("--farfield", default="exact", choices=("exact", "paper"),
                    help="exact: decaying subspace (default); paper: d/dz = -k")
     g.add_argument("--max-memory", type=float, metavar="GIB",
@@ -147,13 +149,13 @@ def _spectrum_args(p):
     g = p.add_argument_group("wavenumber and targets")
     g.add_argument("--k", type=float, required=p.prog.split()[-1] in ("spectrum", "mode"),
                    help="transverse wavenumber k > 0, in 1/d")
-    g.add_argument("--target", help="complex sigma (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
+    g.add_argument("--target", help="a complex sigma in sqrt(g/d) (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
                                     "the rightmost (-eps_target too, negative and complex values included)")
     g.add_argument("--near", nargs="+", metavar="SIGMA",
-                   help="refine these approximate eigenvalues instead of scouting (continuation)")
+                   help="refine these approximate complex eigenvalues, in sqrt(g/d), instead of scouting (continuation)")
     g.add_argument("--z-max", type=float, help="domain height in d (default max(5 h, 15 / k))")
     g.add_argument("--z-h", type=float, help="half the points lie below z_h, in d (default h)")
-    p.add_argument("-o", "--output", help="HDF5 result file")
+    p.add_argument("-o", "--output", help="path of the HDF5 result file")
     if p.prog.split()[-1] == "spectrum":
         p.add_argument("--allow-partial", action="store_true",
                        help="exit 0 even when no physical mode converged (default: exit code 4)")
@@ -211,8 +213,8 @@ def build_parser():
     _critical_args(sub.add_parser("critical", help="marginal points along a thickness h (figures 4 and 6)"))
     sw = sub.add_parser("sweep", help="batch job: dispersion relations over a flow grid and critical searches "
                                       "(JOB.toml, see granslepc.job); MPI groups split the tasks")
-    sw.add_argument("job_file", help="TOML job file")
-    sw.add_argument("-o", "--output", required=True, help="HDF5 result file (xarray/h5netcdf readable)")
+    sw.add_argument("job_file", help="path of the TOML job file")
+    sw.add_argument("-o", "--output", required=True, help="path of the HDF5 result file (xarray/h5netcdf readable)")
     sw.add_argument("--resume", action="store_true", help="complete a partial run from its journal OUT.parts")
     sw.add_argument("--ranks-per-task", type=int, default=1, help="MPI ranks that share one task (default 1)")
     sw.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -220,12 +222,24 @@ def build_parser():
                                              "inverted boundary (section 3.2); MPI splits the rows"))
     pp = sub.add_parser("plot", help="figures (PNG and PDF) from an atlas file (figures 2, 3), a sweep file "
                                      "(figures 4, 5, 6, 11, 12) or a mode file (figures 7-10)")
-    pp.add_argument("atlas_file", metavar="FILE", help="HDF5 file written by granslepc atlas, sweep or mode")
-    pp.add_argument("-o", "--output-prefix", help="prefix of the figure files (default: the file name)")
+    pp.add_argument("atlas_file", metavar="FILE", help="path of an HDF5 file written by granslepc atlas, sweep or mode")
+    pp.add_argument("-o", "--output-prefix", help="path prefix of the figure files (default: the file name without .h5)")
     dp = sub.add_parser("demo", help="the paper's point B (e 0.6, phi 0.05, h 12.8, nubar 0.13, k 0.2)")
-    dp.add_argument("-o", "--output-dir", default="demo-output", help="folder for demo.h5 and PNGs")
-    dp.add_argument("--n", type=int, default=400)
+    dp.add_argument("-o", "--output-dir", default="demo-output", help="path of the folder for demo.h5 and demo.png (default demo-output)")
+    dp.add_argument("--n", type=int, default=400, help="grid points (default 400)")
+    _annotate(p)
     return p
+
+
+def _annotate(parser) -> None:
+    """Append each numeric option's valid range and units (validate.annotation: the table the validation uses)
+    to its help, in every sub-command."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _annotate(sub)
+        elif validate.annotation(action.dest):
+            action.help = f"{action.help} {validate.annotation(action.dest)}"
 
 
 def _material(a):

@@ -60,10 +60,31 @@ OUTPUT_FOLDERS = ("output_dir",)
 MEMORY_FRACTION = 0.8      # default --max-memory: this fraction of the machine's memory
 
 
-def _interval(spec) -> str:
-    low, high, low_in, high_in, integer, what = spec
-    kind = "an integer" if integer else "a number"
-    return f"{kind} in {'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'} ({what})"
+UNITS = {"theta": "degrees", "profile_theta": "degrees", "theta_range": "degrees", "h": "d", "h_max": "d",
+         "z_max": "d", "z_h": "d", "k": "1/d", "k_min": "1/d", "k_max": "1/d", "max_memory": "GiB",
+         "guess": "degrees, 1"}   # every other option is dimensionless (or a count)
+
+
+def bounds(spec) -> str:
+    low, high, low_in, high_in, _, _ = spec
+    return f"{'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'}"
+
+
+def interval(spec) -> str:
+    kind = "an integer" if spec[4] else "a number"
+    return f"{kind} in {bounds(spec)} ({spec[5]})"
+
+
+def annotation(dest: str) -> str | None:
+    """'[range; units]' of an option of RANGES or PAIRS, for its --help; None for others."""
+    if dest in RANGES:
+        specs = (RANGES[dest],)
+    elif dest in PAIRS:
+        specs = tuple(dict.fromkeys(PAIRS[dest][0]))
+    else:
+        return None
+    unit = UNITS.get(dest, "count" if specs[0][4] else "dimensionless")
+    return f"[{' x '.join(bounds(s) for s in specs)}; {unit}]"
 
 
 def number(name: str, value, spec) -> None:
@@ -77,7 +98,7 @@ def number(name: str, value, spec) -> None:
     if ok:
         ok = (low <= value if low_in else low < value) and (value <= high if high_in else value < high)
     if not ok:
-        raise InputError(f"{name} must be {_interval(spec)}, got {value!r}")
+        raise InputError(f"{name} must be {interval(spec)}, got {value!r}")
 
 
 def output(name: str, path, folder: bool = False) -> None:

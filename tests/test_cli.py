@@ -88,7 +88,7 @@ def test_petsc_options_override_and_are_reported(tmp_path, target):
 BAD = [(["--e", "1.5"], "--e must be a number in (0, 1]"), (["--e", "0"], "--e must be"), (["--phi", "0"], "phi must be"),
        (["--nu-wall", "0.7"], "nu_wall"), (["--nu-wall", "0"], "--nu-wall must be"), (["--theta", "95"], "theta must be"),
        (["--theta", "0"], "theta must be"), (["--k", "-0.1"], "k must be"), (["--n", "10"], "n must be"),
-       (["--method", "spline"], "--method: invalid choice"), (["--paper-typo", "eq9"], "paper_typos must be among")]
+       (["--method", "spline"], "--method: invalid choice"), (["--paper-typo", "eq9"], "--paper-typo: invalid choice")]
 
 
 @pytest.mark.parametrize("change, message", BAD)
@@ -143,3 +143,37 @@ def test_demo_writes_its_files(tmp_path):
     assert r.returncode == 0, r.stderr
     assert sorted(os.listdir(tmp_path / "demo")) == ["demo.h5", "demo.png"]
     assert "physical" in r.stdout
+
+
+def _options(parser):
+    import argparse
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from ((name, a) for a in sub._actions)
+
+
+def test_every_option_shows_its_units_or_choices_and_default():
+    """--help of every command: a numeric option gives its range and units (from the validation table), a
+    text option its choices or what it is (a path, a complex sigma), and each gives its default."""
+    from granslepc import cli
+    problems = []
+    for command, action in _options(cli.build_parser()):
+        if action.nargs == 0 or action.dest == "help":
+            continue
+        text = action.help or ""
+        if action.type in (int, float) and action.choices is None:
+            ok = text.endswith("]") and "; " in text.rsplit("[", 1)[-1]
+        else:
+            ok = action.choices is not None or any(word in text for word in ("path", "sqrt(g/d)"))
+        has_default = (action.default in (None, [], False) or action.required or "default" in text)
+        if not (ok and has_default):
+            problems.append(f"{command} {action.option_strings or action.dest}: {text!r}")
+    assert not problems, "\n".join(problems)
+
+
+def test_help_lists_the_exit_codes(tmp_path):
+    r = run(["--help"], tmp_path)
+    assert r.returncode == 0 and "exit codes:" in r.stdout
+    for code in (0, 1, 2, 3, 4, 130, 143):
+        assert f"  {code:3d}  " in r.stdout

@@ -56,7 +56,7 @@ CASES = [
     ([*SPEC, "--dissipation", "nan"], 2, "--dissipation"),
     ([*SPEC, "--scout-n", "5"], 2, "--scout-n"),
     ([*SPEC, "--method", "spline"], 2, "--method"),
-    ([*SPEC, "--paper-typo", "eq9"], 2, "paper_typos"),
+    ([*SPEC, "--paper-typo", "eq9"], 2, "--paper-typo"),
     (["dispersion", *FLOW, "--k-min", "0.5", "--k-max", "0.1"], 2, "--k-min"),
     (["dispersion", *FLOW, "--nk", "0"], 2, "--nk"),
     (["critical", "--h", "0"], 2, "--h"),
