@@ -25,27 +25,16 @@ ENV DEBIAN_FRONTEND=noninteractive \
     LANG=C.UTF-8 \
     LC_ALL=C.UTF-8
 
-# The one list of Debian packages (shared with run/setup); '#' starts a comment. Recommends are left
-# out to keep the image lean, so the Recommends that matter are named here: python3-petsc4py and
-# python3-slepc4py hold the petsc4py/slepc4py shims in /usr/lib/python3/dist-packages that load the
-# build PETSC_DIR/SLEPC_DIR point at (the -real/-complex packages only fill /usr/lib/petscdir).
-COPY run/debian-packages.txt /tmp/debian-packages.txt
-RUN set -eux; \
-    apt-get update; \
-    { sed -e 's/#.*//' /tmp/debian-packages.txt; echo python3-petsc4py python3-slepc4py; } \
-        | xargs apt-get install -y --no-install-recommends; \
-    apt-get clean; \
-    rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /tmp/debian-packages.txt
+# The one list of Debian packages (run/debian-packages.txt, shared with run/setup) and the one install recipe
+# (containers/install, shared with containers/granslepc.def).
+COPY run/debian-packages.txt /src/granslepc/run/debian-packages.txt
+COPY containers/install /src/granslepc/containers/install
+RUN /src/granslepc/containers/install packages /src/granslepc
 
 # granslepc itself: only what the package build needs, so edits elsewhere do not invalidate the layer.
-# No PyPI inside the build: Debian's setuptools builds it, the dependencies are the Debian packages.
 COPY pyproject.toml README.md /src/granslepc/
 COPY granslepc/ /src/granslepc/granslepc/
-RUN set -eux; \
-    PIP_NO_INDEX=1 PIP_ROOT_USER_ACTION=ignore pip install --no-deps --no-build-isolation --no-cache-dir \
-        --break-system-packages /src/granslepc; \
-    rm -rf /src; \
-    python3 -m granslepc.petsc_env record
+RUN /src/granslepc/containers/install granslepc /src/granslepc && rm -rf /src
 
 # Default: Debian's real-scalar build; GRANSLEPC_SCALAR=complex (or --scalar complex) selects the
 # recorded complex build instead (granslepc.petsc_env.select overrides PETSC_DIR/SLEPC_DIR then).
