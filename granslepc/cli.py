@@ -149,6 +149,9 @@ def _spectrum_args(p):
     g = p.add_argument_group("wavenumber and targets")
     g.add_argument("--k", type=float, required=p.prog.split()[-1] in ("spectrum", "mode"),
                    help="transverse wavenumber k > 0, in 1/d")
+    g.add_argument("--kx", type=float, default=0.0,
+                   help="streamwise wavenumber of oblique modes exp(sigma t + i kx x + i k y), in 1/d (default 0: "
+                        "the paper's transverse modes; kx != 0 runs in the complex PETSc build)")
     g.add_argument("--target", help="a complex sigma in sqrt(g/d) (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
                                     "the rightmost (-eps_target too, negative and complex values included)")
     g.add_argument("--near", nargs="+", metavar="SIGMA",
@@ -275,14 +278,17 @@ def cmd_info(a, petsc_argv):
             "slepc4py": slepc4py.__version__, "mpi4py": mpi4py.__version__, "h5py": h5py.__version__,
             "numpy": numpy.__version__, "scalar_type": numpy.dtype(PETSc.ScalarType).name,
             "direct_solvers": solvers, "PETSC_DIR": os.environ.get("PETSC_DIR")}
-    for key, value in info.items():
-        print(f"{key:15s} {value}")
+    if _rank() == 0:
+        for key, value in info.items():
+            print(f"{key:15s} {value}")
     return 0
 
 
 def cmd_baseflow(a, petsc_argv):
     flow = _baseflow(a, _material(a))
     s = flow.summary()
+    if _rank() != 0:
+        return 0
     if a.json:
         print(json.dumps(s))
     else:
@@ -295,6 +301,16 @@ def _check_solver_args(a):
     """What validate.arguments cannot know: the resolution's minimum for the method and order."""
     from .spectrum import check_resolution
     check_resolution(a.method, a.n, a.order)
+
+
+def _scalar_for(a):
+    """The PETSc build: --scalar, else complex for oblique modes (kx != 0: the real build cannot hold them;
+    petsc_env says so where only the real build is installed)."""
+    if getattr(a, "kx", 0.0) != 0.0:
+        if a.scalar == "real":
+            raise InputError("--kx != 0 (oblique modes) needs the complex PETSc build: drop --scalar real")
+        return "complex"
+    return a.scalar
 
 
 def _solve_options(a, PETSc) -> tuple:
@@ -326,16 +342,16 @@ def _check_spectrum_args(a, petsc_argv):
 def run_spectrum(a, petsc_argv, material=None, flow=None):
     from . import spectrum
     _check_spectrum_args(a, petsc_argv)
-    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    PETSc, _ = petsc_env.import_petsc(_scalar_for(a), petsc_argv)
     material = material or _material(a)
     flow = flow or _baseflow(a, material)
     problem, solve = _solve_options(a, PETSc)
-    result = spectrum.compute(problem.at(flow, a.k), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
+    result = spectrum.compute(problem.at(flow, a.k, a.kx), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
                               target=a.target, **solve)
     result.info["petsc_options"] = PETSc.Options().getAll()
     result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)
     rank = PETSc.COMM_WORLD.getRank()
-    params = {"k": a.k, "kx": 0.0, "farfield": a.farfield, "method": a.method, "n_first": a.n, "order": a.order,
+    params = {"k": a.k, "kx": a.kx, "farfield": a.farfield, "method": a.method, "n_first": a.n, "order": a.order,
               "gravity": a.gravity, "dissipation": a.dissipation}
     if a.output and rank == 0:
         from .results import write_spectrum
@@ -391,10 +407,10 @@ def cmd_spectrum(a, petsc_argv):
 def cmd_mode(a, petsc_argv):
     from . import eigenmode
     _check_spectrum_args(a, petsc_argv)
-    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    PETSc, _ = petsc_env.import_petsc(_scalar_for(a), petsc_argv)
     flow = _baseflow(a, _material(a))
     problem, solve = _solve_options(a, PETSc)
-    mode = eigenmode.compute(problem.at(flow, a.k), which=a.which, nev=a.nev, wavelengths=a.wavelengths, n_y=a.n_y,
+    mode = eigenmode.compute(problem.at(flow, a.k, a.kx), which=a.which, nev=a.nev, wavelengths=a.wavelengths, n_y=a.n_y,
                              n_t=a.n_t, z_max=a.z_max, z_h=a.z_h, near=a.near, target=a.target, **solve)
     if PETSc.COMM_WORLD.getRank() != 0:
         return 0

@@ -37,8 +37,8 @@ class Problem:
     gravity: float = 1.0
     dissipation: float = 1.0
 
-    def at(self, flow: BaseFlow, k: float) -> StabilityProblem:
-        return StabilityProblem(flow, k, farfield=self.farfield, real=self.real, gravity=self.gravity,
+    def at(self, flow: BaseFlow, k: float, kx: float = 0.0) -> StabilityProblem:
+        return StabilityProblem(flow, k, kx=kx, farfield=self.farfield, real=self.real, gravity=self.gravity,
                                 dissipation=self.dissipation)
 
 

@@ -30,7 +30,8 @@ FARFIELDS = ("exact", "paper")
 CONTINUUM_SAMPLES = 4000  # heights at which the continuous spectrum sigma_loc(z) is sampled
 NU, U, V, W, T = range(5)
 WALL_REPLACES = (NU, U, V, T)  # rows replaced by governing.WALL_CONDITIONS, in that order
-FAR_BLOCKS = ((U,), (V, W), (T,))  # decoupled far-field blocks
+FAR_BLOCKS = ((U,), (V, W), (T,))  # decoupled far-field blocks (kx = 0)
+FAR_BLOCKS_OBLIQUE = ((U, V, W), (T,))  # kx != 0: div u couples the three velocities
 
 
 SCALE_MAX = 100.0  # bound of the mechanism scales (gravity, dissipation)
@@ -72,8 +73,11 @@ class StabilityProblem:
     def __post_init__(self):
         if not (isinstance(self.k, (int, float)) and math.isfinite(self.k) and self.k > 0):
             raise InputError(f"k must be > 0 (transverse wavenumber, in 1/d), got {self.k!r}")
-        if self.kx != 0.0:
-            raise InputError("kx != 0 is derived symbolically but not solved yet: use kx = 0")
+        if not (isinstance(self.kx, (int, float)) and math.isfinite(self.kx)):
+            raise InputError(f"kx must be a finite number (streamwise wavenumber, in 1/d), got {self.kx!r}")
+        if self.kx != 0.0 and self.real:
+            raise InputError("kx != 0 (oblique modes) needs the complex formulation: real=False, with the "
+                             "complex PETSc build")
         if self.farfield not in FARFIELDS:
             raise InputError(f"farfield must be one of {FARFIELDS}, got {self.farfield!r}")
         for name in ("gravity", "dissipation"):
@@ -113,7 +117,7 @@ class StabilityProblem:
     def far_rows(self) -> list[BoundaryRow]:
         dtype = float if self.real else complex
         rows = []
-        for block in FAR_BLOCKS:
+        for block in (FAR_BLOCKS if self.kx == 0 else FAR_BLOCKS_OBLIQUE):
             if self.farfield == "paper":
                 conds = [(np.eye(5, dtype=dtype)[f], self.kappa * np.eye(5, dtype=dtype)[f]) for f in block]
             else:
@@ -176,11 +180,15 @@ class StabilityProblem:
         reduced = c["NA"][:, NU, NU] - np.einsum("ni,ni->n", c["M"][:, NU, vel], coupling)
         return -reduced / c["NB"][:, NU, NU]
 
-    def continuum_segment(self, z_max: float) -> tuple[complex, complex]:
-        """(sigma_c, 0): the ends of the real segment {sigma_loc(z), 0 <= z <= z_max} (for kx = 0), sampled
-        densely where the density varies (up to the base flow's far-field cut) and including z_max."""
+    def continuum_curve(self, z_max: float) -> np.ndarray:
+        """The continuous spectrum {sigma_loc(z), 0 <= z <= z_max} as a polyline of complex points: for kx = 0
+        the real segment (sigma_c, 0) (two points); for kx != 0 the curve sigma_loc(z), which advection by u0
+        moves off the real axis, sampled densely where the density varies (up to the base flow's far-field cut)
+        and at z_max, in z order."""
         flow = self.baseflow
         z = np.unique(np.concatenate([np.linspace(0.0, min(flow.z_cut, z_max), CONTINUUM_SAMPLES),
                                       np.geomspace(1e-3, z_max, CONTINUUM_SAMPLES // 4)]))
         values = self.continuum(z)
-        return complex(values.real.min()), complex(max(values.real.max(), 0.0))
+        if self.kx == 0:
+            return np.array([complex(values.real.min()), complex(max(values.real.max(), 0.0))])
+        return values.astype(complex)

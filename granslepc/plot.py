@@ -245,8 +245,8 @@ def plot_mode(path: str, prefix: str) -> list[str]:
             sel = kinds == code
             if sel.any():
                 ax.plot(values[sel].real, values[sel].imag, "o", ms=4, label=kind)
-        segment = json.loads(ds.attrs["continuum_segment"])
-        ax.plot(segment, [0, 0], "k-", lw=3, alpha=0.3, label="continuous spectrum")
+        ax.plot(json.loads(ds.attrs["continuum_curve_real"]), json.loads(ds.attrs["continuum_curve_imag"]), "k-",
+                lw=3, alpha=0.3, label="continuous spectrum")
         ax.plot(sigma.real, sigma.imag, "r*", ms=12, label="this mode")
         ax.axvline(0, c="k", lw=0.5)
         ax.set_xlabel(r"Re $\sigma$ / $\sqrt{g/d}$")

@@ -170,7 +170,8 @@ def write_spectrum(path: str, spectrum, params: dict) -> None:
                          "kind": (np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8), "kind", "1"),
                          "n": (np.array([m.n for m in spectrum.rejected], dtype=np.int64), "resolution", "1")}, [rs])
         rejected["kind"].attrs.update(_flags(KINDS))
-        fh.attrs["continuum_segment"] = np.array([c.real for c in spectrum.continuum])
+        fh.attrs["continuum_segment"] = np.array(spectrum.info["continuum"])
+        fh.attrs["continuum_curve_real"], fh.attrs["continuum_curve_imag"] = spectrum.continuum.real, spectrum.continuum.imag
         base = fh.create_group("baseflow")
         for key, value in flow.profiles(z).items():
             if key != "z":
@@ -229,7 +230,7 @@ def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
                          "columns": json.dumps(["theta_deg", "nu_wall", "h", "nubar"])})
         ds.dims[0].attach_scale(point)
         ds.dims[1].attach_scale(column)
-        fh.attrs["failures"] = json.dumps(atlas.failures)
+        fh.attrs["failures"] = json.dumps(finite(atlas.failures))
         if profiles is not None:
             g = fh.create_group("profiles")
             g.attrs.update({"theta_deg": profiles["theta_deg"], "long_name": "figure-3 profiles at one angle"})
@@ -432,7 +433,9 @@ def write_mode(path: str, mode, params: dict) -> None:
             "eps_rule": f"max |eps nu1| = {AMPLITUDE:g} max nu0", "surface0": mode.surface0,
             "drift_velocity": mode.statements["drift_velocity"], "shares_closure": mode.split.closure,
             "sigma_left": [mode.split.pair.sigma_left.real, mode.split.pair.sigma_left.imag],
-            "continuum_segment": [c.real for c in mode.spectrum.continuum],
+            "continuum_segment": mode.spectrum.info["continuum"],
+            "continuum_curve_real": mode.spectrum.continuum.real.tolist(),
+            "continuum_curve_imag": mode.spectrum.continuum.imag.tolist(),
             **dataclasses.asdict(flow.material), **flow.summary(),
             **{f"solver_{k}": v for k, v in mode.spectrum.info.items()}, **params}
     attrs = {"title": MODE_TITLE, "statements": json.dumps(finite(mode.statements)),

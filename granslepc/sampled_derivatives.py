@@ -204,13 +204,13 @@ def sampled_coefficients(flow, k: float, z_max: float, N: int = 50, z_h: float |
 def eigenpairs(problem: SampledProblem, vectors: bool = False):
     """(sigma, X): finite eigenvalues of the collocated pencil (eq 4.10) by QZ, less the trivial ones
     (|sigma| < TRIVIAL) and the far-field continuum (spectrum.in_continuum on
-    problem.problem.continuum_segment(z_max)), rightmost first; with `vectors`, X (5, nodes, count) holds
+    problem.problem.continuum_curve(z_max)), rightmost first; with `vectors`, X (5, nodes, count) holds
     the eigenfunctions (nu^, u^, v^, w^, T^) at the nodes (else None)."""
     disc = problem.disc
     row_scale, col_scale = problem.scaling(disc.z)
     A, B = discretization.assemble(disc, problem.coefficients(disc.z), problem.boundary_rows(), row_scale, col_scale)
     pairs = solver.solve_dense(A, B, vectors=vectors)
-    segment = problem.problem.continuum_segment(disc.grid.z_max)
+    segment = problem.problem.continuum_curve(disc.grid.z_max)
     keep = [i for i, s in enumerate(pairs.values)
             if abs(s) >= TRIVIAL and not spectrum.in_continuum(complex(s), segment)]
     keep.sort(key=lambda i: -pairs.values[i].real)

@@ -72,7 +72,7 @@ class Spectrum:
     disc: discretization.Discretization
     modes: list[Mode]        # physical and unresolved modes at the final resolution, rightmost first
     rejected: list[Mode]     # spurious and continuum eigenvalues met on the way (no fields)
-    continuum: tuple         # (sigma_c, 0): the segment of the continuous spectrum
+    continuum: np.ndarray    # the continuous spectrum as a polyline (operator.StabilityProblem.continuum_curve)
     info: dict
 
     @property
@@ -121,15 +121,21 @@ class Setup:
         return disc, A, B, col_scale
 
 
-def distance_to_continuum(sigma: complex, segment) -> float:
-    lo, hi = segment[0].real, segment[1].real
-    return math.hypot(sigma.imag, max(lo - sigma.real, sigma.real - hi, 0.0))
+def distance_to_continuum(sigma: complex, curve) -> float:
+    """Distance from sigma to the polyline `curve` (operator.StabilityProblem.continuum_curve)."""
+    a, b = np.asarray(curve[:-1]), np.asarray(curve[1:])
+    if a.size == 0:
+        return abs(sigma - curve[0])
+    d = b - a
+    t = np.clip(((sigma - a) * d.conj()).real / np.maximum(np.abs(d) ** 2, 1e-300), 0.0, 1.0)
+    return float(np.min(np.abs(sigma - (a + t * d))))
 
 
-def in_continuum(sigma: complex, segment, error: float = 0.0) -> bool:
-    """On the segment (to BAND_TOL), or nearer to it than ISOLATION times the error of sigma."""
-    tol = BAND_TOL * max(1.0, abs(segment[0].real))
-    return distance_to_continuum(sigma, segment) <= max(tol, ISOLATION * error)
+def in_continuum(sigma: complex, curve, error: float = 0.0) -> bool:
+    """On the continuous spectrum (to BAND_TOL relative to max(1, its extent)), or nearer to it than
+    ISOLATION times the error of sigma."""
+    tol = BAND_TOL * max(1.0, float(np.max(np.abs(np.asarray(curve).real))))
+    return distance_to_continuum(sigma, curve) <= max(tol, ISOLATION * error)
 
 
 def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER) -> list[complex]:
@@ -139,10 +145,11 @@ def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOU
     its distance to the segment: the crowd's images wander at this resolution, isolated modes do not.
     Everything right of 0 is a candidate. Spurious candidates are sorted out by the refinement."""
     values = []
+    fold = setup.problem.kx == 0     # the conjugate pairs of the mirror symmetry: one of each
     for size in (n, _coarse(n)):
         _, A, B, _ = setup.matrices(size, "fd", order)
-        values.append(np.array([complex(s.real, abs(s.imag)) for s in solver.solve_dense(A, B, vectors=False).values
-                                if abs(s) > 1e-8]))
+        values.append(np.array([complex(s.real, abs(s.imag) if fold else s.imag)
+                                for s in solver.solve_dense(A, B, vectors=False).values if abs(s) > 1e-8]))
     candidates = []
     for s in sorted(values[0], key=lambda s: -s.real):
         if in_continuum(s, segment) or _known(s, candidates, 1e-6):
@@ -211,7 +218,7 @@ def _solve_level(setup: Setup, n: int, targets, per_target: int, options: dict) 
         order = np.argsort(np.abs(pairs.values - target))[:per_target]
         for i in order:
             sigma, fields = complex(pairs.values[i]), fields_of(setup.problem, pairs.vectors[:, i], col_scale)
-            if sigma.imag < 0:  # one member of each conjugate pair (kx = 0): the mirror image, Im > 0
+            if sigma.imag < 0 and setup.problem.kx == 0:  # one of each conjugate pair: the mirror image, Im > 0
                 sigma, fields = sigma.conjugate(), _normalised(MIRROR[:, None] * fields.conj())
             if _known(sigma, level.sigma):
                 continue
@@ -266,7 +273,7 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     if n_max < n:
         raise InputError(f"n_max must be >= n = {n}, got {n_max}")
     setup = Setup.of(problem, method, order, z_max, z_h)
-    segment = problem.continuum_segment(setup.z_max)
+    segment = problem.continuum_curve(setup.z_max)
     options = {"scalar": scalar, "comm": comm, "direct_solver": direct_solver}
     if target is not None:
         targets, per_target, source = [complex(target)], nev, "target"
@@ -302,7 +309,8 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
             "n": n, "n_coarse": int(coarse.disc.n), "n_levels": levels, "n_max": n_max, "sigma_tol": sigma_tol,
             "sigma_floor": sigma_floor,
             "method": method, "order": order if method == "fd" else -1, "z_max": setup.z_max, "z_h": setup.z_h,
-            "nev": nev, "continuum": [segment[0].real, segment[1].real],
+            "nev": nev, "continuum": [float(segment.real.min()), float(segment.real.max())],
+            "continuum_imag": [float(segment.imag.min()), float(segment.imag.max())], "kx": problem.kx,
             "found": len(modes), "resolved": sum(m.physical for m in modes)}
     for key in ("ncv", "max_it", "tolerance", "ranks", "real_equivalent_form"):
         if reports and key in reports[0]:
@@ -351,7 +359,7 @@ def dense(problem: StabilityProblem, method: str = "cheb", n: int = 120, order: 
     the segment, spurious otherwise. Rightmost first."""
     check_resolution(method, n, order)
     setup = Setup.of(problem, method, order, z_max, z_h)
-    segment = problem.continuum_segment(setup.z_max)
+    segment = problem.continuum_curve(setup.z_max)
     levels = []
     for size in (n, _coarse(n)):
         disc, A, B, col_scale = setup.matrices(size)

@@ -56,3 +56,19 @@ def test_results_open_refuses_what_is_not_a_result(tmp_path):
         granslepc.results.open(str(tmp_path / "t.txt"))
     with pytest.raises(ValueError, match="does not exist"):
         granslepc.results.open(str(tmp_path / "none.h5"))
+
+
+def test_docs_links_exist():
+    """Every relative link and docs/, run/, containers/ path that the README and docs/*.md cite exists."""
+    import glob
+    import re
+    missing = []
+    for doc in [os.path.join(ROOT, "README.md")] + glob.glob(os.path.join(ROOT, "docs", "*.md")):
+        text = open(doc).read()
+        for target in re.findall(r"\]\(([^)#\s]+)\)", text):
+            if not re.match(r"[a-z]+://", target) and not os.path.exists(os.path.join(os.path.dirname(doc), target)):
+                missing.append(f"{os.path.basename(doc)}: {target}")
+        for target in re.findall(r"`((?:docs|run|containers)/[\w./-]+)`", text):
+            if "*" not in target and "{" not in target and not os.path.exists(os.path.join(ROOT, target.rstrip("/."))):
+                missing.append(f"{os.path.basename(doc)}: {target}")
+    assert not missing, missing

@@ -7,12 +7,22 @@ from granslepc import spectrum
 from granslepc.operator import StabilityProblem
 
 
-@pytest.mark.mpi
-def test_two_ranks_equal_serial(petsc, is_real):
-    world = petsc.COMM_WORLD
-    if world.getSize() < 2:
+@pytest.fixture
+def world(petsc):
+    """PETSc's world communicator of a run under mpirun -n 2 or more."""
+    if petsc.COMM_WORLD.getSize() < 2:
         pytest.skip("needs mpirun -n 2 (run/tests does it)")
-    problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
+    return petsc.COMM_WORLD
+
+
+@pytest.fixture
+def point_b(is_real):
+    return StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
+
+
+@pytest.mark.mpi
+def test_two_ranks_equal_serial(petsc, world, point_b):
+    problem = point_b
     par = spectrum.compute(problem, nev=2, n=200, comm=world)
     ser = spectrum.compute(problem, nev=2, n=200, comm=petsc.COMM_SELF)
     assert par.info["ranks"] == world.getSize() and ser.info["ranks"] == 1
@@ -23,12 +33,18 @@ def test_two_ranks_equal_serial(petsc, is_real):
 
 
 @pytest.mark.mpi
-def test_mechanism_split_two_ranks_equal_serial(petsc, is_real):
+def test_oblique_modes_two_ranks_equal_serial(petsc, world, is_real):
+    if is_real:
+        pytest.skip("oblique modes need the complex build: the complex pass checks them")
+    problem = StabilityProblem(flow(*POINT_B), 0.2, kx=0.05, real=False)
+    par, ser = (spectrum.compute(problem, nev=1, n=200, comm=c) for c in (world, petsc.COMM_SELF))
+    assert par.modes[0].sigma == pytest.approx(ser.modes[0].sigma, abs=1e-10) and par.modes[0].kind == "physical"
+
+
+@pytest.mark.mpi
+def test_mechanism_split_two_ranks_equal_serial(petsc, world, point_b):
     from granslepc import mechanisms
-    world = petsc.COMM_WORLD
-    if world.getSize() < 2:
-        pytest.skip("needs mpirun -n 2 (run/tests does it)")
-    problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
+    problem = point_b
     sigma = 0.0589806 + 0.0716661j
     par = mechanisms.split(problem, sigma, 300, comm=world)
     ser = mechanisms.split(problem, sigma, 300, comm=petsc.COMM_SELF)

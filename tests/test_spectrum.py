@@ -95,7 +95,7 @@ def test_continuum_segment_bounds_the_crowd(is_real):
     left of sigma_c lie isolated real modes that the two resolutions reproduce."""
     problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
     modes = spectrum.dense(problem, "fd", n=150, order=6)
-    lo, hi = (c.real for c in problem.continuum_segment(spectrum.default_z_max(12.8, 0.2)))
+    lo, hi = (c.real for c in problem.continuum_curve(spectrum.default_z_max(12.8, 0.2)))
     assert lo < -1 and hi == 0
     crowd = [m.sigma.real for m in modes if abs(m.sigma.imag) < 1e-9 and m.kind == "continuum" and abs(m.sigma) > 1e-8
              and abs(m.sigma) < 10 * abs(lo)]   # far left: isolated real modes and spurious ones

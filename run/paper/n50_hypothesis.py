@@ -130,7 +130,7 @@ def run(ns, confirm_ns):
                     z_max = float(z_max_of(flow.h, k))
                     key = {"case": case, "theta_deg": theta, "nu_wall": nu_wall, "h": flow.h, "k": k,
                            "farfield": farfield, "domain": domain, "z_max": z_max,
-                           "sigma_c": StabilityProblem(flow, k).continuum_segment(z_max)[0].real}
+                           "sigma_c": StabilityProblem(flow, k).continuum_curve(z_max)[0].real}
                     paper = (farfield, domain) == PAPER_SETUP
                     values = spectra(flow, k, farfield, z_max, list(ns) + (list(confirm_ns) if paper else []))
                     for d in DERIVATIVES:
@@ -326,7 +326,7 @@ Dense Chebyshev collocation with N + 1 points (N = {ns}; the paper set-up also a
 with the Malik map (eq 4.9, z_h = min(h, z_max / 4)), wall rows from the same coefficients, QZ on the
 unscaled pencil (the package's 1/nu0 row scaling multiplies the error of a sampled nu0' by up to 1e180).
 Dropped: |sigma| < 1e-8, infinite eigenvalues, and the far-field continuum (nearly real eigenvalues on
-[sigma_c, 0], sigma_c of `StabilityProblem.continuum_segment(z_max)`). "Real positive": Re sigma > 0,
+[sigma_c, 0], sigma_c of `StabilityProblem.continuum_curve(z_max)`). "Real positive": Re sigma > 0,
 |Im sigma| <= 1e-8 |sigma|. A real positive eigenvalue at N = 50 *survives* when every other N has a real
 positive eigenvalue within {match:g} (relative) of it with the same eigenfunction (correlation of
 (nu^, u^, v^, w^, T^) >= {corr:g}, as `spectrum` classifies modes). Per mode: the height of max |w^|, and

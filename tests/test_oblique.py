@@ -1,0 +1,90 @@
+"""Oblique modes exp(sigma t + i kx x + i k y), kx != 0 (issue "oblique modes", item 1): the complex
+formulation of the same derivation, its continuous spectrum off the real axis, the far field. They need the
+complex PETSc build: run/tests runs them in its complex pass (marker scalar); the CLI chooses that build
+itself."""
+import json
+
+import pytest
+
+from granslepc import spectrum
+from granslepc.operator import StabilityProblem
+
+from conftest import POINT_B, flow
+from test_cli import run
+
+K = 0.2
+
+
+@pytest.fixture
+def complex_build(is_real):
+    if is_real:
+        pytest.skip("oblique modes need the complex PETSc build (run/tests' complex pass)")
+
+
+def _lead(kx, **options):
+    problem = StabilityProblem(flow(*POINT_B), K, kx=kx, real=False, farfield=options.pop("farfield", "exact"))
+    return spectrum.compute(problem, nev=1, n=300, sigma_tol=1e-8, **options).modes[0]
+
+
+@pytest.mark.scalar
+def test_mirror_symmetry_and_the_transverse_limit(complex_build):
+    """sigma(-kx, k) = conj sigma(kx, k) (the mirror x -> -x); as kx -> 0 the oblique mode joins the transverse
+    one, linearly (the shift is the Doppler-like -i kx u0 of the pattern, plus O(kx) growth changes)."""
+    transverse = _lead(0.0).sigma
+    plus, minus = _lead(0.05), _lead(-0.05)
+    assert plus.kind == minus.kind == "physical"
+    assert abs(minus.sigma - plus.sigma.conjugate()) <= 1e-9 * abs(plus.sigma)
+    assert plus.sigma.real > transverse.real                       # at point B the oblique mode grows faster
+    shifts = []
+    for kx in (1e-6, 1e-7):
+        near = spectrum.compute(StabilityProblem(flow(*POINT_B), K, kx=kx, real=False), nev=2, n=300,
+                                sigma_tol=1e-8)
+        # the transverse pair (sigma, conj sigma) splits into two oblique modes; the one near sigma:
+        shifts.append(min(abs(m.sigma - transverse) for m in near.modes))
+    assert shifts[0] < 1e-4                                        # O(kx u0) = O(4e-5) at kx = 1e-6
+    assert shifts[1] == pytest.approx(shifts[0] / 10, rel=2e-2)    # linear in kx: joins at kx = 0
+
+
+@pytest.mark.scalar
+def test_the_continuum_moves_off_the_real_axis(complex_build):
+    """The continuous spectrum is the curve sigma_loc(z) - i kx u0(z): its imaginary parts span -kx u0 over
+    the heights, and no reported mode lies on it."""
+    problem = StabilityProblem(flow(*POINT_B), K, kx=0.05, real=False)
+    curve = problem.continuum_curve(spectrum.default_z_max(12.8, K))
+    base = flow(*POINT_B)
+    assert curve.imag.max() == pytest.approx(-0.05 * base.u_slip, rel=1e-3)
+    assert curve.imag.min() < -0.05 * base.u_slip * 1.3
+    s = spectrum.compute(problem, nev=2, n=300, sigma_tol=1e-8)
+    assert all(spectrum.distance_to_continuum(m.sigma, curve) > 0.1 for m in s.modes)
+
+
+@pytest.mark.slow
+@pytest.mark.scalar
+def test_fd_and_chebyshev_agree_at_kx(complex_build):
+    fd = _lead(0.05)
+    cheb = spectrum.compute(StabilityProblem(flow(*POINT_B), K, kx=0.05, real=False), nev=1, n=200, method="cheb",
+                            target=fd.sigma, sigma_tol=1e-8, n_max=700).modes[0]
+    assert abs(cheb.sigma - fd.sigma) <= 1e-7 * abs(fd.sigma)
+
+
+@pytest.mark.slow
+@pytest.mark.scalar
+def test_exact_far_field_converges_faster_in_z_max(complex_build):
+    """The exact decaying-subspace condition against d/dz = -kappa (kappa = sqrt(kx^2 + k^2)): at a short
+    domain the exact one is closer to the long-domain eigenvalue."""
+    reference = _lead(0.05, z_max=150.0).sigma
+    errors = {farfield: abs(_lead(0.05, z_max=30.0, farfield=farfield, target=reference).sigma - reference)
+              for farfield in ("exact", "paper")}
+    assert errors["exact"] < 0.1 * errors["paper"]
+
+
+def test_cli_runs_oblique_modes_in_the_complex_build(tmp_path):
+    r = run(["spectrum", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2", "--kx", "0.05",
+             "--n", "300", "--nev", "1", "--json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    lead = complex(res["eigenvalues"][0]["re"], res["eigenvalues"][0]["im"])
+    assert res["kx"] == 0.05 and lead.imag < -1 and lead.real > 0.06
+    r = run(["--scalar", "real", "spectrum", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2",
+             "--kx", "0.05"], tmp_path)
+    assert r.returncode == 2 and "complex PETSc build" in r.stderr
