@@ -170,6 +170,12 @@ def _dispersion_args(p):
     g.add_argument("--k-min", type=float, default=0.02, help="smallest k, in 1/d (default 0.02)")
     g.add_argument("--k-max", type=float, default=1.0, help="largest k, in 1/d (default 1)")
     g.add_argument("--nk", type=int, default=25, help="wavenumbers, evenly spaced (default 25)")
+    g.add_argument("--kx", type=float, default=0.0,
+                   help="streamwise wavenumber of oblique modes, in 1/d (default 0: transverse; != 0: complex build)")
+    g.add_argument("--kx-max", type=float,
+                   help="map over (kx, k) with kx from 0 to this, and the most dangerous mode over both by 2-D "
+                        "optimisation (default: none, one kx)")
+    g.add_argument("--nkx", type=int, default=6, help="streamwise wavenumbers of the map, evenly spaced (default 6)")
 
 
 def _critical_args(p):
@@ -317,7 +323,7 @@ def _solve_options(a, PETSc) -> tuple:
     """(dispersion.Problem, keyword arguments of spectrum.compute) of the solver arguments."""
     from .dispersion import Problem
     problem = Problem(farfield=a.farfield, real=PETSc.ScalarType().dtype.kind != "c", gravity=a.gravity,
-                      dissipation=a.dissipation)
+                      dissipation=a.dissipation, kx=getattr(a, "kx", 0.0))
     return problem, {"n": a.n, "method": a.method, "order": a.order, "sigma_tol": a.sigma_tol, "n_max": a.n_max,
                      "scout_n": a.scout_n, "comm": PETSc.COMM_WORLD}
 
@@ -346,7 +352,7 @@ def run_spectrum(a, petsc_argv, material=None, flow=None):
     material = material or _material(a)
     flow = flow or _baseflow(a, material)
     problem, solve = _solve_options(a, PETSc)
-    result = spectrum.compute(problem.at(flow, a.k, a.kx), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
+    result = spectrum.compute(problem.at(flow, a.k), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
                               target=a.target, **solve)
     result.info["petsc_options"] = PETSc.Options().getAll()
     result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)
@@ -410,7 +416,7 @@ def cmd_mode(a, petsc_argv):
     PETSc, _ = petsc_env.import_petsc(_scalar_for(a), petsc_argv)
     flow = _baseflow(a, _material(a))
     problem, solve = _solve_options(a, PETSc)
-    mode = eigenmode.compute(problem.at(flow, a.k, a.kx), which=a.which, nev=a.nev, wavelengths=a.wavelengths, n_y=a.n_y,
+    mode = eigenmode.compute(problem.at(flow, a.k), which=a.which, nev=a.nev, wavelengths=a.wavelengths, n_y=a.n_y,
                              n_t=a.n_t, z_max=a.z_max, z_h=a.z_h, near=a.near, target=a.target, **solve)
     if PETSc.COMM_WORLD.getRank() != 0:
         return 0
@@ -443,10 +449,18 @@ def cmd_dispersion(a, petsc_argv):
     import numpy as np
     from . import dispersion
     _check_solver_args(a)
-    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    if a.kx_max is not None and a.kx != 0:
+        raise InputError("give --kx (one streamwise wavenumber) or --kx-max (a map from kx = 0), not both")
+    oblique_map = a.kx_max is not None
+    if oblique_map and a.scalar == "real":
+        raise InputError("--kx-max (oblique modes) needs the complex PETSc build: drop --scalar real")
+    PETSc, _ = petsc_env.import_petsc("complex" if oblique_map else _scalar_for(a), petsc_argv)
     flow = _baseflow(a, _material(a))
     problem, solve = _solve_options(a, PETSc)
-    d = dispersion.compute(flow, np.linspace(a.k_min, a.k_max, a.nk), nev=a.nev, problem=problem, **solve)
+    ks = np.linspace(a.k_min, a.k_max, a.nk)
+    if oblique_map:
+        return _oblique_map(a, flow, problem, ks, solve, PETSc)
+    d = dispersion.compute(flow, ks, nev=a.nev, problem=problem, **solve)
     if PETSc.COMM_WORLD.getRank() != 0:
         return 0
     from .spectrum import KINDS
@@ -464,7 +478,31 @@ def cmd_dispersion(a, petsc_argv):
             print(f"{row['k'] if j == 0 else '':>10} {m['re']:14.8f} {m['im']:14.8f} {m['error']:9.1e}  {m['kind']}")
     best = d.most_dangerous
     edge = " (at the end of the k range: the maximum may lie outside it)" if best["at_edge"] else ""
-    print(f"most dangerous: k = {best['k']:.6g}, sigma = {best['re']:.8f} +- {best['im']:.8f} i{edge}")
+    print(f"most dangerous: k = {best['k']:.6g}, sigma = {best['re']:.8f} {best['im']:+.8f} i{edge}")
+    return 0
+
+
+def _oblique_map(a, flow, problem, ks, solve, PETSc) -> int:
+    import numpy as np
+    from . import oblique
+    kxs = np.linspace(0.0, a.kx_max, a.nkx)
+    m = oblique.compute(flow, kxs, ks, problem, nev=a.nev, **solve)
+    if PETSc.COMM_WORLD.getRank() != 0:
+        return 0
+    summary = {"baseflow": flow.summary(), "kx": kxs.tolist(), "k": ks.tolist(),
+               "growth": m.sigma[..., 0].real.tolist(), "frequency": m.sigma[..., 0].imag.tolist(),
+               "most_dangerous": m.most_dangerous, "most_dangerous_transverse": m.transverse}
+    if a.json:
+        print(json.dumps(results.finite(summary)))
+        return 0
+    _print_flow(flow)
+    print("Re sigma of the rightmost mode; rows kx, columns k = " + " ".join(f"{k:.4g}" for k in ks))
+    for kx, row in zip(kxs, m.sigma[..., 0]):
+        print(f"kx {kx:8.4g}: " + " ".join(f"{s.real:+.5f}" for s in row))
+    for label, best in (("transverse", m.transverse), ("over (kx, k)", m.most_dangerous)):
+        edge = " (at the edge of the map)" if best["at_edge"] else ""
+        print(f"most dangerous {label}: kx = {best.get('kx', 0.0):.5g}, k = {best['k']:.5g}, sigma = "
+              f"{best['re']:.8f} {best['im']:+.8f} i{edge}")
     return 0
 
 

@@ -36,9 +36,10 @@ class Problem:
     real: bool = True
     gravity: float = 1.0
     dissipation: float = 1.0
+    kx: float = 0.0           # streamwise wavenumber (oblique modes need real=False)
 
-    def at(self, flow: BaseFlow, k: float, kx: float = 0.0) -> StabilityProblem:
-        return StabilityProblem(flow, k, kx=kx, farfield=self.farfield, real=self.real, gravity=self.gravity,
+    def at(self, flow: BaseFlow, k: float) -> StabilityProblem:
+        return StabilityProblem(flow, k, kx=self.kx, farfield=self.farfield, real=self.real, gravity=self.gravity,
                                 dissipation=self.dissipation)
 
 
@@ -143,14 +144,15 @@ def compute(flow: BaseFlow, ks, nev: int = 2, problem: Problem = Problem(), near
                         else _grid_best(ks, history))
     return Dispersion(ks, sigma, error, kind, n, best, {"nev": nev, "farfield": problem.farfield,
                                                          "gravity": problem.gravity,
-                                                         "dissipation": problem.dissipation}, best_modes)
+                                                         "dissipation": problem.dissipation, "kx": problem.kx},
+                      best_modes)
 
 
 def _record(k, mode, at_edge):
     if mode is None:
         return {"k": float(k), "re": math.nan, "im": math.nan, "error": math.nan, "kind": "none",
                 "at_edge": at_edge}
-    return {"k": float(k), "re": mode.sigma.real, "im": abs(mode.sigma.imag), "error": mode.error,
+    return {"k": float(k), "re": mode.sigma.real, "im": mode.sigma.imag, "error": mode.error,
             "kind": mode.kind, "at_edge": at_edge}
 
 

@@ -27,6 +27,8 @@ RANGES = {
     "nu_m": (0.0, PACKING, False, True, False, "maximum solid fraction (at most hexagonal packing)"),
     "k": (1e-4, 100.0, True, True, False, "wavenumber in 1/d"),
     "kx": (-100.0, 100.0, True, True, False, "streamwise wavenumber in 1/d"),
+    "kx_max": (1e-4, 100.0, True, True, False, "streamwise wavenumber in 1/d"),
+    "nkx": (2, 1000, True, True, True, "number of streamwise wavenumbers"),
     "k_min": (1e-4, 100.0, True, True, False, "wavenumber in 1/d"),
     "k_max": (1e-4, 100.0, True, True, False, "wavenumber in 1/d"),
     "nk": (1, 10000, True, True, True, "number of wavenumbers"),
@@ -62,7 +64,7 @@ MEMORY_FRACTION = 0.8      # default --max-memory: this fraction of the machine'
 
 
 UNITS = {"theta": "degrees", "profile_theta": "degrees", "theta_range": "degrees", "h": "d", "h_max": "d",
-         "z_max": "d", "z_h": "d", "k": "1/d", "kx": "1/d", "k_min": "1/d", "k_max": "1/d", "max_memory": "GiB",
+         "z_max": "d", "z_h": "d", "k": "1/d", "kx": "1/d", "kx_max": "1/d", "k_min": "1/d", "k_max": "1/d", "max_memory": "GiB",
          "guess": "degrees, 1"}   # every other option is dimensionless (or a count)
 
 

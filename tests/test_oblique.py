@@ -88,3 +88,20 @@ def test_cli_runs_oblique_modes_in_the_complex_build(tmp_path):
     r = run(["--scalar", "real", "spectrum", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2",
              "--kx", "0.05"], tmp_path)
     assert r.returncode == 2 and "complex PETSc build" in r.stderr
+
+
+@pytest.mark.slow
+def test_dispersion_map_over_kx_and_k_finds_an_oblique_most_dangerous_mode(tmp_path):
+    """Point B: the most dangerous mode over (kx, k) is oblique and grows faster than the most dangerous
+    transverse one (docs/oblique-modes.md); the map's kx = 0 row is the transverse dispersion relation."""
+    r = run(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.12",
+             "--k-max", "0.3", "--nk", "4", "--kx-max", "0.06", "--nkx", "3", "--n", "300", "--sigma-tol", "1e-6",
+             "--json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    best, transverse = res["most_dangerous"], res["most_dangerous_transverse"]
+    assert 0.02 < best["kx"] < 0.06 and not best["at_edge"] and best["kind"] == "physical"
+    assert best["re"] > transverse["re"] * 1.05
+    row = [complex(g, f) for g, f in zip(res["growth"][0], res["frequency"][0])]
+    lead = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.18, real=True), nev=1, n=300, sigma_tol=1e-6)
+    assert abs(row[1].real - lead.modes[0].sigma.real) < 1e-6                 # k = 0.18, kx = 0

@@ -1,0 +1,88 @@
+"""Oblique modes exp(sigma t + i kx x + i k y): the growth-rate map over (kx, k) and the most dangerous mode by
+2-D optimisation (the paper's open question: Squire's theorem does not hold for granular flows).
+
+sigma(-kx, k) = conj sigma(kx, k) (the mirror x -> -x, tested), so kx >= 0 covers the plane. Each row of the
+map is a dispersion relation over k at fixed kx (dispersion.compute, by continuation along k); rows are
+scouted afresh (the advection -i kx u0 moves the modes far from the previous row's). The most dangerous mode maximises Re sigma of the rightmost mode over
+(kx, log k) by Nelder-Mead from the best grid point, each evaluation refined from the nearest point known.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.optimize import minimize
+
+from . import dispersion
+from .baseflow import BaseFlow
+from .dispersion import Problem
+from .errors import InputError
+
+XATOL = 1e-4             # accuracy of the optimum in kx and log k
+
+
+@dataclasses.dataclass
+class ObliqueMap:
+    kx: np.ndarray
+    k: np.ndarray
+    sigma: np.ndarray        # (nkx, nk, nev) complex, NaN where no mode
+    kind: np.ndarray         # (nkx, nk, nev) dispersion.KIND_CODES
+    most_dangerous: dict     # {kx, k, re, im, error, kind, at_edge}
+    transverse: dict         # the most dangerous transverse mode (kx = 0 row), dispersion.most_dangerous
+
+
+def compute(flow: BaseFlow, kxs, ks, problem: Problem, nev: int = 2, optimise: bool = True, **solve) -> ObliqueMap:
+    """The map over kxs (>= 0, increasing, the first 0 for the transverse reference) x ks and the most
+    dangerous mode; problem.real must be False (the complex formulation)."""
+    kxs = np.asarray(kxs, dtype=float)
+    if kxs.ndim != 1 or kxs.size < 1 or kxs[0] != 0 or np.any(np.diff(kxs) <= 0) or not np.all(np.isfinite(kxs)):
+        raise InputError(f"kx must be increasing streamwise wavenumbers starting at 0, got {kxs.tolist()!r}")
+    if problem.real:
+        raise InputError("oblique modes need the complex formulation (Problem(real=False), complex PETSc build)")
+    rows = [dispersion.compute(flow, ks, nev=nev, problem=dataclasses.replace(problem, kx=float(kx)),
+                               optimise=kx == 0 and optimise, **solve) for kx in kxs]
+    sigma = np.array([d.sigma for d in rows])
+    kind = np.array([d.kind for d in rows])
+    best = _grid_best(kxs, np.asarray(ks, dtype=float), sigma)
+    if optimise:
+        best = _optimise(flow, problem, kxs, np.asarray(ks, dtype=float), sigma, best, nev, **solve)
+    return ObliqueMap(kxs, np.asarray(ks, dtype=float), sigma, kind, best, rows[0].most_dangerous)
+
+
+def _grid_best(kxs, ks, sigma) -> dict:
+    growth = np.where(np.isfinite(sigma[..., 0].real), sigma[..., 0].real, -np.inf)
+    i, j = np.unravel_index(int(np.argmax(growth)), growth.shape)
+    s = sigma[i, j, 0]
+    return {"kx": float(kxs[i]), "k": float(ks[j]), "re": float(s.real), "im": float(s.imag), "error": math.nan,
+            "kind": "grid", "at_edge": bool(i == kxs.size - 1 or j in (0, ks.size - 1))}
+
+
+def _optimise(flow, problem, kxs, ks, sigma, best, nev, **solve) -> dict:
+    """Nelder-Mead over (kx, log k) from the best grid point, within the map's box."""
+    known = {(float(kx), math.log(k)): [s for s in sigma[i, j] if np.isfinite(s)]
+             for i, kx in enumerate(kxs) for j, k in enumerate(ks)}
+    box = ((0.0, float(kxs[-1])), (math.log(ks[0]), math.log(ks[-1])))
+    found = {}
+
+    def minus_growth(x):
+        kx, log_k = float(np.clip(x[0], *box[0])), float(np.clip(x[1], *box[1]))
+        near = known[min(known, key=lambda p: (p[0] - kx) ** 2 + (p[1] - log_k) ** 2)]
+        modes = dispersion.modes_at(flow, math.exp(log_k), dataclasses.replace(problem, kx=kx), nev,
+                                    near=near or None, min_kept=1, **solve)
+        known[(kx, log_k)] = [m.sigma for m in modes]
+        found[(kx, log_k)] = modes[0] if modes else None
+        return -modes[0].sigma.real if modes else math.inf
+
+    start = np.array([best["kx"], math.log(best["k"])])
+    step = np.array([max(kxs[1] - kxs[0], 1e-3) if kxs.size > 1 else 0.05, 0.2])
+    result = minimize(minus_growth, start, method="Nelder-Mead",
+                      options={"xatol": XATOL, "fatol": 1e-10, "initial_simplex": [start, start + [step[0], 0],
+                                                                                    start + [0, step[1]]]})
+    kx, log_k = float(np.clip(result.x[0], *box[0])), float(np.clip(result.x[1], *box[1]))
+    mode = found.get((kx, log_k))
+    if mode is None or mode.sigma.real < best["re"]:
+        return best
+    at_edge = bool(kx >= box[0][1] - XATOL or not box[1][0] + XATOL < log_k < box[1][1] - XATOL)
+    return {"kx": kx, "k": math.exp(log_k), "re": mode.sigma.real, "im": mode.sigma.imag, "error": mode.error,
+            "kind": mode.kind, "at_edge": at_edge}
