@@ -152,10 +152,12 @@ def _spectrum_args(p):
     g.add_argument("--kx", type=float, default=0.0,
                    help="streamwise wavenumber of oblique modes exp(sigma t + i kx x + i k y), in 1/d (default 0: "
                         "the paper's transverse modes; kx != 0 runs in the complex PETSc build)")
-    g.add_argument("--target", help="a complex sigma in sqrt(g/d) (e.g. -0.03+0.06i): the nev eigenvalues nearest it instead of "
+    g.add_argument("--target", help="a complex sigma in sqrt(g/d) (e.g. -0.03+0.06i): the nev eigenvalues nearest it "
+                                    "instead of "
                                     "the rightmost (-eps_target too, negative and complex values included)")
     g.add_argument("--near", nargs="+", metavar="SIGMA",
-                   help="refine these approximate complex eigenvalues, in sqrt(g/d), instead of scouting (continuation)")
+                   help="refine these approximate complex eigenvalues, in sqrt(g/d), instead of scouting "
+                        "(continuation)")
     g.add_argument("--z-max", type=float, help="domain height in d (default max(5 h, 15 / k))")
     g.add_argument("--z-h", type=float, help="half the points lie below z_h, in d (default h)")
     p.add_argument("-o", "--output", help="path of the HDF5 result file")
@@ -232,9 +234,11 @@ def build_parser():
     pp = sub.add_parser("plot", help="figures (PNG and PDF) from an atlas file (figures 2, 3), a sweep file "
                                      "(figures 4, 5, 6, 11, 12) or a mode file (figures 7-10)")
     pp.add_argument("atlas_file", metavar="FILE", help="path of an HDF5 file written by granslepc atlas, sweep or mode")
-    pp.add_argument("-o", "--output-prefix", help="path prefix of the figure files (default: the file name without .h5)")
+    pp.add_argument("-o", "--output-prefix",
+                    help="path prefix of the figure files (default: the file name without .h5)")
     dp = sub.add_parser("demo", help="the paper's point B (e 0.6, phi 0.05, h 12.8, nubar 0.13, k 0.2)")
-    dp.add_argument("-o", "--output-dir", default="demo-output", help="path of the folder for demo.h5 and demo.png (default demo-output)")
+    dp.add_argument("-o", "--output-dir", default="demo-output",
+                    help="path of the folder for demo.h5 and demo.png (default demo-output)")
     dp.add_argument("--n", type=int, default=400, help="grid points (default 400)")
     _annotate(p)
     return p

@@ -11,6 +11,7 @@ from . import mechanisms, perturbation, spectrum
 from .errors import InputError
 from .operator import StabilityProblem
 
+
 class ModeNotFound(RuntimeError):
     """Fewer physical modes converged than the index asked for."""
 
@@ -46,7 +47,8 @@ def compute(problem: StabilityProblem, which: int = 0, nev: int = 2, wavelengths
             n_t: int = 8, **solve) -> Eigenmode:
     """The `which`-th physical mode (rightmost first) of spectrum.compute(problem, nev=max(nev, which + 1),
     **solve), its fields on `wavelengths` wavelengths (n_y points) and n_t times (perturbation.times), and its
-    mechanism split at the mode's resolution."""
+    mechanism split at the mode's resolution. For an oblique mode (problem.kx != 0) the fields are those of
+    the plane x = 0, and the statements' drift velocity -Im sigma / k is that of the pattern in y there."""
     if not (isinstance(which, (int, np.integer)) and which >= 0):
         raise InputError(f"which (index of the physical mode, rightmost first) must be an integer >= 0, got {which!r}")
     if not (isinstance(wavelengths, (int, float)) and 0 < wavelengths <= 100):
@@ -69,7 +71,8 @@ def compute(problem: StabilityProblem, which: int = 0, nev: int = 2, wavelengths
     nu1 = perturbation.fields(X[:1], mode.sigma, problem.k, y, t)[0]
     level = perturbation.SURFACE_LEVEL * nu0.max()
     info = spec.info
-    split = mechanisms.split(problem, mode.sigma, mode.n, method=info["method"], order=info["order"] if info["method"] == "fd" else 8,
+    order = info["order"] if info["method"] == "fd" else 8
+    split = mechanisms.split(problem, mode.sigma, mode.n, method=info["method"], order=order,
                              z_max=info["z_max"], z_h=info["z_h"], scalar=solve.get("scalar"),
                              direct_solver=solve.get("direct_solver", "mumps"), comm=solve.get("comm"))
     return Eigenmode(problem, mode, which, spec, z, X, y, t, z[keep],

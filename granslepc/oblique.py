@@ -3,8 +3,8 @@
 
 sigma(-kx, k) = conj sigma(kx, k) (the mirror x -> -x, tested), so kx >= 0 covers the plane. Each row of the
 map is a dispersion relation over k at fixed kx (dispersion.compute, by continuation along k); rows are
-scouted afresh (the advection -i kx u0 moves the modes far from the previous row's). The most dangerous mode maximises Re sigma of the rightmost mode over
-(kx, log k) by Nelder-Mead from the best grid point, each evaluation refined from the nearest point known.
+scouted afresh (the advection -i kx u0 moves the modes far from the previous row's). The most dangerous
+mode maximises Re sigma of the rightmost mode over (kx, log k) by Nelder-Mead from the best grid point, each evaluation refined from the nearest point known.
 """
 from __future__ import annotations
 

@@ -210,9 +210,11 @@ def plot_mode(path: str, prefix: str) -> list[str]:
         fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, sharey=True)
         step_y, step_z = max(1, y.size // 24), max(1, zf.size // 20)
         ax = axes[0, 0]
-        ax.quiver(y[::step_y], zf[::step_z], ds.v1.values[0, ::step_y, ::step_z].T, ds.w1.values[0, ::step_y, ::step_z].T)
+        ax.quiver(y[::step_y], zf[::step_z], ds.v1.values[0, ::step_y, ::step_z].T,
+                  ds.w1.values[0, ::step_y, ::step_z].T)
         ax.set_title(r"$(v_1, w_1)$ and the free surface", fontsize=9)
-        for ax, name, label in ((axes[0, 1], "u1", r"$u_1$"), (axes[1, 0], "nu1", r"$\nu_1$"), (axes[1, 1], "T1", r"$T_1$")):
+        maps = ((axes[0, 1], "u1", r"$u_1$"), (axes[1, 0], "nu1", r"$\nu_1$"), (axes[1, 1], "T1", r"$T_1$"))
+        for ax, name, label in maps:
             c = ax.contourf(y, zf, ds[name].values[0].T, levels=21, cmap="RdBu_r")
             fig.colorbar(c, ax=ax)
             ax.set_title(label, fontsize=9)

@@ -86,8 +86,8 @@ def cf_variables(data: dict) -> dict:
         out[name] = (dims, values, attrs)
         if kind == "c":
             for part in ("real", "imag"):
-                out[f"{name}_{part}"] = (dims, getattr(np.asarray(values), part),
-                                         {**attrs, "long_name": f"{PARTS[part]} part of {attrs.get('long_name', name)}"})
+                long_name = f"{PARTS[part]} part of {attrs.get('long_name', name)}"
+                out[f"{name}_{part}"] = (dims, getattr(np.asarray(values), part), {**attrs, "long_name": long_name})
     return out
 
 
@@ -167,11 +167,13 @@ def write_spectrum(path: str, spectrum, params: dict) -> None:
                                    SIGMA_UNITS),
                          "error": (np.array([m.error for m in spectrum.rejected]), "|sigma(n) - sigma(n/1.5)|",
                                    SIGMA_UNITS),
-                         "kind": (np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8), "kind", "1"),
+                         "kind": (np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8), "kind",
+                                  "1"),
                          "n": (np.array([m.n for m in spectrum.rejected], dtype=np.int64), "resolution", "1")}, [rs])
         rejected["kind"].attrs.update(_flags(KINDS))
         fh.attrs["continuum_segment"] = np.array(spectrum.info["continuum"])
-        fh.attrs["continuum_curve_real"], fh.attrs["continuum_curve_imag"] = spectrum.continuum.real, spectrum.continuum.imag
+        fh.attrs["continuum_curve_real"] = spectrum.continuum.real
+        fh.attrs["continuum_curve_imag"] = spectrum.continuum.imag
         base = fh.create_group("baseflow")
         for key, value in flow.profiles(z).items():
             if key != "z":

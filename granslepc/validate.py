@@ -64,7 +64,8 @@ MEMORY_FRACTION = 0.8      # default --max-memory: this fraction of the machine'
 
 
 UNITS = {"theta": "degrees", "profile_theta": "degrees", "theta_range": "degrees", "h": "d", "h_max": "d",
-         "z_max": "d", "z_h": "d", "k": "1/d", "kx": "1/d", "kx_max": "1/d", "k_min": "1/d", "k_max": "1/d", "max_memory": "GiB",
+         "z_max": "d", "z_h": "d", "k": "1/d", "kx": "1/d", "kx_max": "1/d", "k_min": "1/d", "k_max": "1/d",
+         "max_memory": "GiB",
          "guess": "degrees, 1"}   # every other option is dimensionless (or a count)
 
 
@@ -160,7 +161,8 @@ def arguments(a) -> None:
             raise InputError(f"{_option(dest)} must satisfy MIN < MAX, got {pair[0]!r} {pair[1]!r}")
     if values.get("k_min") is not None and not (values["k_min"] < values["k_max"] or
                                                 (values["nk"] == 1 and values["k_min"] == values["k_max"])):
-        raise InputError(f"--k-min and --k-max must satisfy k-min < k-max, got {values['k_min']!r}, {values['k_max']!r}")
+        raise InputError(f"--k-min and --k-max must satisfy k-min < k-max, got {values['k_min']!r}, "
+                         f"{values['k_max']!r}")
     if values.get("n_max") is not None and values["n_max"] < values["n"]:
         raise InputError(f"--n-max must be >= --n = {values['n']}, got {values['n_max']}")
     if values.get("z_max") is not None and values.get("z_h") is not None and values["z_h"] >= values["z_max"]:
