@@ -381,7 +381,12 @@ def _report(flow, result, as_json):
     _print_flow(flow)
     info = result.info
     lo, hi = info["continuum"]
-    print(f"continuous spectrum: [{lo:.6g}, {hi:.6g}] on the real axis (dilute far field), excluded")
+    if info["kx"] == 0:
+        print(f"continuous spectrum: [{lo:.6g}, {hi:.6g}] on the real axis (dilute far field), excluded")
+    else:
+        im_lo, im_hi = info["continuum_imag"]
+        print(f"continuous spectrum: the curve sigma_loc(z) - i kx u0(z), Re in [{lo:.6g}, {hi:.6g}], Im in "
+              f"[{im_lo:.6g}, {im_hi:.6g}] (dilute far field, advected), excluded")
     print(f"{info['solver']}: {info['source']} gave {info['targets']} target(s); {info['converged']} converged of "
           f"{info['requested']} requested (all converged: {info['all_converged']}, at most {info['iterations_max']} "
           f"restart(s) of max_it {info.get('max_it', '-')}, ncv {info.get('ncv', '-')}, tol {info.get('tolerance', '-')})")

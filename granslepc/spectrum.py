@@ -17,7 +17,8 @@ works in three steps:
 Kinds: physical (error within target), unresolved (consistent eigenfunction, error above target at n_max),
 spurious (the two resolutions disagree), continuum (on the segment, or a motionless density perturbation).
 For kx = 0 the spectrum is symmetric under complex conjugation (the mirror y -> -y): each conjugate pair is
-reported once, with Im sigma >= 0.
+reported once, with Im sigma >= 0. For oblique modes (kx != 0) it is not, every eigenvalue is reported, and the
+continuous spectrum is the curve sigma_loc(z) - i kx u0(z) (operator.StabilityProblem.continuum_curve).
 
 :func:`dense` is the other entry point: every eigenvalue of a dense discretization at two resolutions.
 """
