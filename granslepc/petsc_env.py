@@ -106,9 +106,11 @@ _LOADED = {}   # the build chosen by the first import: PETSc is one per process
 
 def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
     """Import (PETSc, SLEPc) of the requested scalar type, passing `argv` options to PETSc. The first call
-    chooses the build (PETSC_DIR/SLEPC_DIR, once); later calls return it, or refuse another scalar type."""
+    chooses the build (PETSC_DIR/SLEPC_DIR, once; scalar None: GRANSLEPC_SCALAR, else real); later calls
+    return it, or refuse another scalar type asked for explicitly (the environment's default only counts for
+    the first call: --kx may have chosen the complex build over it)."""
     if _LOADED:
-        if requested_scalar(scalar) not in (None, _LOADED["scalar"]):
+        if scalar not in (None, _LOADED["scalar"]):
             raise PetscUnavailable(f"the {_LOADED['scalar']} PETSc build is already loaded in this process; "
                                    f"choose the scalar type before the first PETSc call")
         return _LOADED["modules"]

@@ -1,4 +1,5 @@
 import functools
+import os
 
 import pytest
 
@@ -9,6 +10,12 @@ from granslepc.model import Material
 POINT_B = (21.27094330197979, 0.06148000864613681)        # h 12.8, nubar 0.13
 PROPAGATING = (20.522976576492443, 0.0952415015212075)    # h 10, nubar 0.13
 STATIONARY = (20.477163411318703, 0.10839567821185052)    # h 8, nubar 0.23
+
+
+def clean_env():
+    """The environment without the MPI singleton's variables of this (pytest) process: a child mpirun that
+    inherits them takes itself for a rank of this process's job (and fails silently)."""
+    return {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
 
 
 @functools.lru_cache(maxsize=None)

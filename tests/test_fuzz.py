@@ -10,7 +10,7 @@ import textwrap
 
 import pytest
 
-from conftest import POINT_B
+from conftest import POINT_B, clean_env
 from test_cli import GRANSLEPC, run
 
 FLOW = ["--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1])]
@@ -108,7 +108,8 @@ def test_bad_input_under_mpirun(tmp_path, index):
     args, code, words = CASES[index]
     _prepare(tmp_path)
     command = [mpirun, "-n", "2", "--oversubscribe"] + (["--allow-run-as-root"] if os.getuid() == 0 else [])
-    r = subprocess.run(command + GRANSLEPC + args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(command + GRANSLEPC + args, cwd=tmp_path, capture_output=True, text=True, timeout=600,
+                       env=clean_env())
     _check(r, code, words, tmp_path)
     assert r.stderr.count("granslepc: ") == 1, r.stderr
 

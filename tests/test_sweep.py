@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import POINT_B, assert_conventions, flow
+from conftest import POINT_B, assert_conventions, clean_env, flow
 from granslepc import cli, dispersion, job
 
 JOB = f"""
@@ -78,18 +78,12 @@ def test_sweep_file_equals_the_dispersion_relation_and_opens_in_xarray(tmp_path,
     assert ds.k_max.values[0, 1] == pytest.approx(want.most_dangerous["k"], rel=1e-12)
     grouped = tmp_path / "grouped.h5"   # one group of 2 ranks sharing each task's distributed solves
     run = subprocess.run(_mpirun() + [str(path), "-o", str(grouped), "--ranks-per-task", "2"], capture_output=True,
-                         text=True, env=_clean_env())
+                         text=True, env=clean_env())
     assert run.returncode == 0, run.stderr
     together = xr.open_dataset(grouped, engine="h5netcdf")
     np.testing.assert_allclose(together.sigma.values, ds.sigma.values, rtol=1e-9)
     assert cli.main(["plot", str(out), "-o", str(tmp_path / "fig")]) == 0
     assert (tmp_path / "fig-dispersion.png").stat().st_size > 10000 and (tmp_path / "fig-dispersion.pdf").exists()
-
-
-def _clean_env():
-    """The environment without the MPI singleton's variables of this (pytest) process: a child mpirun that
-    inherits them takes itself for a rank of this process's job."""
-    return {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
 
 
 def _mpirun():
@@ -110,7 +104,7 @@ def test_killed_two_rank_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     path.write_text(text)
     killed, whole = tmp_path / "killed.h5", tmp_path / "whole.h5"
     parts = str(killed) + ".parts"
-    proc = subprocess.Popen(_mpirun() + [str(path), "-o", str(killed)], start_new_session=True, env=_clean_env(),
+    proc = subprocess.Popen(_mpirun() + [str(path), "-o", str(killed)], start_new_session=True, env=clean_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
@@ -126,12 +120,17 @@ def test_killed_two_rank_sweep_resumes_to_the_uninterrupted_result(tmp_path):
         except ProcessLookupError:
             break
         time.sleep(0.1)
-    done = [n for n in os.listdir(parts) if n.startswith("task-")]
+    done, stable_since = None, time.time()
+    while time.time() - stable_since < 3.0:   # a rank outside the group may still finish its task: settle
+        now = sorted(n for n in os.listdir(parts) if n.startswith("task-"))
+        if now != done:
+            done, stable_since = now, time.time()
+        time.sleep(0.2)
     assert 1 <= len(done) < 4 and not killed.exists()
-    again = subprocess.run(_mpirun() + [str(path), "-o", str(killed)], capture_output=True, env=_clean_env())
+    again = subprocess.run(_mpirun() + [str(path), "-o", str(killed)], capture_output=True, env=clean_env())
     assert again.returncode == 2
     resumed = subprocess.run(_mpirun() + [str(path), "-o", str(killed), "--resume"], capture_output=True, text=True,
-                             env=_clean_env())
+                             env=clean_env())
     assert resumed.returncode == 0, resumed.stderr
     assert f"{4 - len(done)} task(s) of 4 to run" in resumed.stderr
     assert cli.main(["sweep", str(path), "-o", str(whole), "--quiet"]) == 0
@@ -186,7 +185,7 @@ def test_sigterm_stops_a_sweep_cleanly_and_resume_completes_it(tmp_path):
     path.write_text(JOB)
     out = tmp_path / "out.h5"
     cmd = [sys.executable, "-m", "granslepc", "sweep", str(path), "-o", str(out)]
-    proc = subprocess.Popen(cmd, env=_clean_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, env=clean_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     parts = str(out) + ".parts"
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
