@@ -17,7 +17,7 @@ import traceback
 
 import numpy as np
 
-from . import critical, dispersion, files, inverse, results, sweep
+from . import critical, dispersion, files, inverse, oblique, results, sweep
 from .baseflow import NoSteadyFlow
 from .job import Job, JobError, Task
 
@@ -54,9 +54,14 @@ def execute(job: Job, task: Task, comm) -> dict:
         if task.kind == "flow":
             flow = _flow_of(job, task)
             record["flow"] = flow.summary()
-            d = dispersion.compute(flow, job.k, nev=job.nev, problem=job.problem, comm=comm, **job.solver)
+            if job.kx is None:
+                d = dispersion.compute(flow, job.k, nev=job.nev, problem=job.problem, comm=comm, **job.solver)
+                best = d.most_dangerous
+            else:
+                d = oblique.compute(flow, job.kx, job.k, job.problem, nev=job.nev, comm=comm, **job.solver)
+                best = {**d.most_dangerous, "transverse": d.transverse}
             record.update(sigma=_pairs(d.sigma), error=d.error.ravel().tolist(), mode_kind=d.kind.ravel().tolist(),
-                          n=d.n.ravel().tolist(), most_dangerous=d.most_dangerous)
+                          n=d.n.ravel().tolist(), most_dangerous=best)
             unresolved = dispersion.KIND_CODES["unresolved"]
             record["status"] = "not converged" if (d.kind == unresolved).any() else "done"
         else:

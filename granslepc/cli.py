@@ -545,7 +545,12 @@ def cmd_sweep(a, petsc_argv):
     size = comm.Get_size() if comm is not None else 1
     if not (isinstance(a.ranks_per_task, int) and 1 <= a.ranks_per_task <= size and size % a.ranks_per_task == 0):
         raise InputError(f"ranks-per-task must divide the {size} MPI rank(s), got {a.ranks_per_task}")
-    PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
+    scalar = a.scalar
+    if work.kx is not None:   # oblique modes: the complex build
+        if a.scalar == "real":
+            raise InputError("a job with [modes] kx (oblique modes) needs the complex PETSc build: drop --scalar real")
+        scalar = "complex"
+    PETSc, _ = petsc_env.import_petsc(scalar, petsc_argv)
     if (PETSc.ScalarType().dtype.kind == "c") == work.problem.real:
         from dataclasses import replace
         work = replace(work, problem=replace(work.problem, real=not work.problem.real))

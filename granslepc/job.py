@@ -10,6 +10,7 @@ nubar = [0.10, 0.13, 0.16]
 [modes]
 k = [0.1, 0.2, 0.3]   # or {min = 0.05, max = 0.6, n = 12}
 nev = 2
+kx = [0.0, 0.05]      # optional: oblique modes (increasing from 0; complex PETSc build, chosen by itself)
 [critical]            # optional: marginal points along each thickness (figures 4 and 6)
 h = [6.0, 8.0, 12.8]
 nubar_window = [0.02, 0.4]
@@ -22,7 +23,8 @@ gravity = 1.0
 dissipation = 1.0     # 0: the paper's gamma = 0
 ```
 A job needs [flows] with [modes], or [critical], or both. Every task is one flow of the grid (its dispersion
-relation over the k of [modes]) or one thickness of [critical].
+relation over the k of [modes]; with kx, its map over (kx, k) and the most dangerous mode over both,
+granslepc.oblique) or one thickness of [critical].
 """
 from __future__ import annotations
 
@@ -40,7 +42,7 @@ from .operator import check_scale
 
 SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "bulk_viscosity", "paper_typos"},
             "flows": {"h", "nubar", "theta", "nu_wall"},
-            "modes": {"k", "nev"},
+            "modes": {"k", "nev", "kx"},
             "critical": {"h", "nubar_window", "n_scan", "nev"},
             "solver": {"n", "method", "order", "sigma_tol", "n_max", "scout_n", "farfield"},
             "mechanism": {"gravity", "dissipation"}}
@@ -71,6 +73,7 @@ class Job:
     critical_nev: int
     solver: dict
     problem: Problem
+    kx: np.ndarray | None = None    # streamwise wavenumbers of the flow tasks (None: transverse modes only)
 
     @property
     def tasks(self) -> list[Task]:
@@ -141,7 +144,7 @@ def parse(text: str) -> Job:
         material = Material(**mat)
     except (TypeError, ValueError) as exc:
         raise JobError(f"[material]: {exc}") from None
-    grid, k, nev = _flows(data, material)
+    grid, k, nev, kx = _flows(data, material)
     crit = data.get("critical", {})
     critical_h = tuple(_numbers("critical", "h", crit["h"])) if "h" in crit else ()
     window = tuple(_numbers("critical", "nubar_window", crit.get("nubar_window", list(critical.NUBAR_WINDOW)),
@@ -159,7 +162,7 @@ def parse(text: str) -> Job:
         raise JobError("the job computes nothing: give [flows] with [modes], or [critical] with h")
     solver, problem = _solver(data)
     job = Job(text, material, grid, k, nev, critical_h, (float(window[0]), float(window[1])), n_scan, critical_nev,
-              solver, problem)
+              solver, problem, kx)
     if len(job.tasks) > MAX_TASKS:
         raise JobError(f"the job has {len(job.tasks)} tasks, more than {MAX_TASKS}: split it")
     return job
@@ -168,7 +171,7 @@ def parse(text: str) -> Job:
 def _flows(data, material):
     flows, modes = data.get("flows"), data.get("modes")
     if flows is None and modes is None:
-        return None, None, 0
+        return None, None, 0, None
     if flows is None or modes is None:
         raise JobError("[flows] and [modes] go together: the flows of the grid and the wavenumbers of each")
     keys = set(flows)
@@ -192,7 +195,12 @@ def _flows(data, material):
         raise JobError("[modes] needs k: a list of wavenumbers or {min, max, n}")
     k = _numbers("modes", "k", modes["k"])
     nev = _integer("modes", "nev", modes.get("nev", 2), 1, 20)
-    return grid, k, nev
+    kx = None
+    if "kx" in modes:
+        kx = _numbers("modes", "kx", modes["kx"], positive=False, minimum=2)
+        if kx[0] != 0 or kx[-1] > 100:
+            raise JobError(f"[modes] kx must start at 0 (the transverse reference) and stay <= 100, got {kx.tolist()}")
+    return grid, k, nev, kx
 
 
 def _solver(data):

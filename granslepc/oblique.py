@@ -27,7 +27,9 @@ class ObliqueMap:
     kx: np.ndarray
     k: np.ndarray
     sigma: np.ndarray        # (nkx, nk, nev) complex, NaN where no mode
+    error: np.ndarray        # (nkx, nk, nev)
     kind: np.ndarray         # (nkx, nk, nev) dispersion.KIND_CODES
+    n: np.ndarray            # (nkx, nk, nev) resolution of each mode
     most_dangerous: dict     # {kx, k, re, im, error, kind, at_edge}
     transverse: dict         # the most dangerous transverse mode (kx = 0 row), dispersion.most_dangerous
 
@@ -42,12 +44,11 @@ def compute(flow: BaseFlow, kxs, ks, problem: Problem, nev: int = 2, optimise: b
         raise InputError("oblique modes need the complex formulation (Problem(real=False), complex PETSc build)")
     rows = [dispersion.compute(flow, ks, nev=nev, problem=dataclasses.replace(problem, kx=float(kx)),
                                optimise=kx == 0 and optimise, **solve) for kx in kxs]
-    sigma = np.array([d.sigma for d in rows])
-    kind = np.array([d.kind for d in rows])
+    sigma, error, kind, n = (np.array([getattr(d, name) for d in rows]) for name in ("sigma", "error", "kind", "n"))
     best = _grid_best(kxs, np.asarray(ks, dtype=float), sigma)
     if optimise:
         best = _optimise(flow, problem, kxs, np.asarray(ks, dtype=float), sigma, best, nev, **solve)
-    return ObliqueMap(kxs, np.asarray(ks, dtype=float), sigma, kind, best, rows[0].most_dangerous)
+    return ObliqueMap(kxs, np.asarray(ks, dtype=float), sigma, error, kind, n, best, rows[0].most_dangerous)
 
 
 def _grid_best(kxs, ks, sigma) -> dict:

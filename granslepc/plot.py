@@ -120,6 +120,30 @@ def _save(fig, stem: str) -> list[str]:
     return out
 
 
+def _oblique_maps(ds, plt, title, prefix) -> list[str]:
+    """Re sigma of the rightmost mode over (k, kx) for each flow of an oblique sweep, the most dangerous mode
+    marked."""
+    import numpy as np
+    a, b = ds.sigma.dims[:2]
+    written = []
+    for i, x in enumerate(ds[a].values):
+        for j, y in enumerate(ds[b].values):
+            fig, ax = plt.subplots(figsize=(6.5, 5))
+            growth = ds.sigma.values[i, j, :, :, 0].real
+            mesh = ax.pcolormesh(ds.k.values, ds.kx.values, growth, shading="nearest", cmap="RdBu_r",
+                                 vmin=-np.nanmax(np.abs(growth)), vmax=np.nanmax(np.abs(growth)))
+            fig.colorbar(mesh, ax=ax, label=r"Re $\sigma$ / $\sqrt{g/d}$")
+            if min(growth.shape) > 1 and np.nanmin(growth) < 0 < np.nanmax(growth):
+                ax.contour(ds.k.values, ds.kx.values, growth, levels=[0.0], colors="k", linewidths=1)
+            ax.plot(ds.k_max.values[i, j], ds.kx_max.values[i, j], "k*", ms=12, label="most dangerous")
+            ax.set_xlabel(r"$k$ / $d^{-1}$")
+            ax.set_ylabel(r"$k_x$ / $d^{-1}$")
+            ax.legend(fontsize=8)
+            ax.set_title(f"oblique modes, {a} = {x:g}, {b} = {y:g} ({title})", fontsize=8)
+            written += _save(fig, f"{prefix}-oblique-{i}-{j}")
+    return written
+
+
 PAPER_POINTS = {"A": (12.8, 0.08), "B": (12.8, 0.13), "C": (12.8, 0.16)}   # figure 4 of the paper
 
 
@@ -138,10 +162,11 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
                 f"dissipation x{ds.attrs['dissipation']:g}"
         if "sigma" in ds:
             a, b = ds.sigma.dims[:2]
+            transverse = ds.sigma.isel(kx=0) if "kx" in ds.sigma.dims else ds.sigma
             fig, (re_ax, im_ax) = plt.subplots(1, 2, figsize=(11, 4.2))
             for i, x in enumerate(ds[a].values):
                 for j, y in enumerate(ds[b].values):
-                    s = ds.sigma.values[i, j, :, 0]
+                    s = transverse.values[i, j, :, 0]
                     label = f"{a} = {x:g}, {b} = {y:g}"
                     re_ax.plot(ds.k.values, s.real, "o-", ms=3, label=label)
                     im_ax.plot(ds.k.values, np.abs(s.imag), "o-", ms=3, label=label)
@@ -150,8 +175,10 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
                 ax.set_xlabel(r"$k$ / $d^{-1}$")
                 ax.set_ylabel(name)
             re_ax.legend(fontsize=7)
-            fig.suptitle(f"rightmost isolated mode ({title})", fontsize=9)
+            fig.suptitle(f"rightmost isolated mode ({title}{', kx = 0' if 'kx' in ds.sigma.dims else ''})", fontsize=9)
             written += _save(fig, f"{prefix}-dispersion")
+        if "kx" in ds.dims:
+            written += _oblique_maps(ds, plt, title, prefix)
         if "marginal_nubar" in ds:
             h = np.repeat(ds.h_critical.values[:, None], ds.sizes["crossing"], axis=1)
             nubar, stationary = ds.marginal_nubar.values, ds.marginal_stationary.values

@@ -275,14 +275,18 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         coords.update({a: (a, xs, _flow_attrs(a)), b: (b, ys, _flow_attrs(b)),
                        "k": ("k", job.k, {"units": "1/d", "long_name": "transverse wavenumber"}),
                        "mode": ("mode", np.arange(job.nev), {"long_name": "mode index, rightmost first"})})
-        nk = len(job.k)
-        sigma = np.full(shape + (nk, job.nev), np.nan + 1j * np.nan)
-        error = np.full(shape + (nk, job.nev), np.nan)
-        kind = np.full(shape + (nk, job.nev), -1, dtype=np.int8)
-        n = np.zeros(shape + (nk, job.nev), dtype=np.int32)
+        # oblique jobs: a kx axis before k (modes exp(sigma t + i kx x + i k y))
+        axes, per_flow = (("k", "mode"), (len(job.k), job.nev)) if job.kx is None else \
+            (("kx", "k", "mode"), (len(job.kx), len(job.k), job.nev))
+        if job.kx is not None:
+            coords["kx"] = ("kx", job.kx, {"units": "1/d", "long_name": "streamwise wavenumber"})
+        sigma = np.full(shape + per_flow, np.nan + 1j * np.nan)
+        error = np.full(shape + per_flow, np.nan)
+        kind = np.full(shape + per_flow, -1, dtype=np.int8)
+        n = np.zeros(shape + per_flow, dtype=np.int32)
         status, message = _statuses(flow_tasks, records, shape)
         flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
-        best = {name: np.full(shape, np.nan) for name in ("k_max", "growth_max", "frequency_max")}
+        best = {name: np.full(shape, np.nan) for name in ("kx_max", "k_max", "growth_max", "frequency_max")}
         for t in flow_tasks:
             at = tuple(t.params["at"])
             r = records.get(t.index, {})
@@ -292,15 +296,15 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                                   ("nubar", "nubar_value")):
                     flow_values[name][at] = f[key]
             if "sigma" in r:
-                pairs = np.array(r["sigma"], dtype=float).reshape(nk, job.nev, 2)
+                pairs = np.array(r["sigma"], dtype=float).reshape(per_flow + (2,))
                 sigma[at] = pairs[..., 0] + 1j * pairs[..., 1]
-                error[at] = np.array([np.nan if v is None else v for v in r["error"]]).reshape(nk, job.nev)
-                kind[at] = np.array(r["mode_kind"]).reshape(nk, job.nev)
-                n[at] = np.array(r["n"]).reshape(nk, job.nev)
+                error[at] = np.array([np.nan if v is None else v for v in r["error"]]).reshape(per_flow)
+                kind[at] = np.array(r["mode_kind"]).reshape(per_flow)
+                n[at] = np.array(r["n"]).reshape(per_flow)
                 md = r["most_dangerous"]
-                best["k_max"][at], best["growth_max"][at], best["frequency_max"][at] = (
-                    np.nan if md[key] is None else md[key] for key in ("k", "re", "im"))
-        full = dims + ("k", "mode")
+                for key, name in (("kx", "kx_max"), ("k", "k_max"), ("re", "growth_max"), ("im", "frequency_max")):
+                    best[name][at] = np.nan if md.get(key, 0.0) is None else md.get(key, 0.0)
+        full = dims + axes
         data["sigma"] = (full, sigma, {"units": SIGMA_UNITS, "long_name": "eigenvalue: growth rate + i frequency"})
         data["error"] = (full, error, {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)|"})
         data["kind"] = (full, kind, {"long_name": "mode kind (-1: no mode)", "flag_values": np.arange(-1, len(KINDS), dtype=np.int8),
@@ -314,9 +318,12 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         for name, values in flow_values.items():
             data[name] = (dims, values, {"units": units[name], "long_name": f"base flow {name.replace('_value', '')}"})
         data["k_max"] = (dims, best["k_max"], {"units": "1/d", "long_name": "k of the most dangerous mode"})
-        data["growth_max"] = (dims, best["growth_max"], {"units": SIGMA_UNITS, "long_name": "max_k Re sigma"})
+        if job.kx is not None:
+            data["kx_max"] = (dims, best["kx_max"], {"units": "1/d", "long_name": "kx of the most dangerous mode"})
+        data["growth_max"] = (dims, best["growth_max"], {"units": SIGMA_UNITS,
+                                                       "long_name": "max Re sigma over k (and kx)"})
         data["frequency_max"] = (dims, best["frequency_max"], {"units": SIGMA_UNITS,
-                                                             "long_name": "|Im sigma| of the most dangerous mode"})
+                                                             "long_name": "Im sigma of the most dangerous mode"})
     crit_tasks = [t for t in job.tasks if t.kind == "critical"]
     if crit_tasks:
         hs = np.array([t.params["h"] for t in crit_tasks])

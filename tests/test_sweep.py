@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, assert_conventions, clean_env, flow
-from granslepc import cli, dispersion, job
+from granslepc import cli, dispersion, job, spectrum
+from granslepc.operator import StabilityProblem
 
 JOB = f"""
 [flows]
@@ -38,6 +39,7 @@ sigma_tol = 1e-7
     ("[material]\ne = 2.0\n[critical]\nh = [8.0]\n", r"\[material\]: e"),
     ("[modes]\nk = [0.1]\nextra = 1\n", r"unknown key\(s\) \['extra'\] in \[modes\]"),
     ("x = [", r"not valid TOML"),
+    ("[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2]\nkx = [0.1, 0.2]\n", r"\[modes\] kx must start at 0"),
 ])
 def test_bad_job_files_are_refused_naming_the_key(text, message):
     with pytest.raises(job.JobError, match=message):
@@ -199,3 +201,34 @@ def test_sigterm_stops_a_sweep_cleanly_and_resume_completes_it(tmp_path):
     leftovers = [n for n in os.listdir(tmp_path) + os.listdir(parts) if ".tmp-" in n]
     assert leftovers == [] and not out.exists()
     assert cli.main(["sweep", str(path), "-o", str(out), "--resume", "--quiet"]) == 0 and out.exists()
+
+
+@pytest.mark.slow
+def test_an_oblique_job_has_a_kx_axis_and_the_most_dangerous_mode_over_kx_and_k(tmp_path):
+    """[modes] kx: sigma over (theta, nu_wall, kx, k, mode) in the complex build (chosen by itself), the kx = 0
+    row the transverse modes, the kx row the oblique ones of `granslepc spectrum --kx`, and kx_max, k_max of
+    the 2-D optimum (granslepc.oblique) inside the map at point B."""
+    import json
+
+    import xarray as xr
+    path = tmp_path / "job.toml"
+    path.write_text(f"[flows]\ntheta = [{POINT_B[0]!r}]\nnu_wall = [{POINT_B[1]!r}]\n[modes]\n"
+                    "k = [0.16, 0.2, 0.24]\nkx = [0.0, 0.04]\nnev = 1\n[solver]\nn = 300\nsigma_tol = 1e-6\n")
+    out = tmp_path / "out.h5"
+    r = subprocess.run([sys.executable, "-m", "granslepc", "sweep", str(path), "-o", str(out), "--quiet"],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        assert ds.sigma.dims == ("theta", "nu_wall", "kx", "k", "mode") and ds.kx.attrs["units"] == "1/d"
+        sigma = ds.sigma.values[0, 0, :, :, 0]
+        assert 0 < float(ds.kx_max.values[0, 0]) < 0.04 + 1e-12 and 0.16 <= float(ds.k_max.values[0, 0]) <= 0.24
+        assert float(ds.growth_max.values[0, 0]) >= np.nanmax(sigma.real)
+    transverse = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2), nev=1, n=300, sigma_tol=1e-6).modes[0]
+    assert abs(sigma[0, 1] - transverse.sigma) < 1e-6
+    r = subprocess.run([sys.executable, "-m", "granslepc", "spectrum", "--theta", str(POINT_B[0]), "--nu-wall",
+                        str(POINT_B[1]), "--k", "0.2", "--kx", "0.04", "--n", "300", "--sigma-tol", "1e-6", "--nev", "1",
+                        "--json"], capture_output=True, text=True, timeout=600)
+    lead = json.loads(r.stdout)["eigenvalues"][0]
+    assert abs(sigma[1, 1] - complex(lead["re"], lead["im"])) < 1e-6
+    assert cli.main(["plot", str(out), "-o", str(tmp_path / "fig"), "--quiet"]) == 0
+    assert (tmp_path / "fig-oblique-0-0.png").stat().st_size > 10000
