@@ -123,6 +123,7 @@ def test_a_signal_during_a_write_leaves_no_file(tmp_path, signum, code):
         from granslepc import cli
         from granslepc.files import atomic_path
         signal.signal(signal.SIGTERM, cli._terminated)
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # a background parent may have ignored it
         try:
             with atomic_path("out.h5") as tmp:
                 with open(tmp, "wb") as fh:
