@@ -34,7 +34,7 @@ import tomllib
 
 import numpy as np
 
-from . import critical, spectrum
+from . import critical, spectrum, validate
 from .dispersion import Problem
 from .errors import InputError
 from .model import Material
@@ -115,6 +115,15 @@ def _number(section, key, value):
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise JobError(f"[{section}] {key} must be a finite number, got {value!r}")
     return float(value)
+
+
+def _ranged(section, key, value):
+    """value within the command line's range of the option of the same name (validate.RANGES)."""
+    try:
+        validate.number(f"[{section}] {key}", value, validate.RANGES[key])
+    except InputError as exc:
+        raise JobError(str(exc)) from None
+    return value
 
 
 def _integer(section, key, value, lo, hi):
@@ -215,12 +224,11 @@ def _solver(data):
         spectrum.check_resolution(solver["method"], solver["n"], solver["order"])
     except ValueError as exc:
         raise JobError(f"[solver]: {exc}") from None
-    sigma_tol = _number("solver", "sigma_tol", solver["sigma_tol"])
-    if sigma_tol <= 0:
-        raise JobError(f"[solver] sigma_tol must be > 0, got {sigma_tol}")
-    if solver["n_max"] is not None:
-        _integer("solver", "n_max", solver["n_max"], solver["n"], 10 ** 6)
-    _integer("solver", "scout_n", solver["scout_n"], 40, 2000)
+    for key in ("sigma_tol", "n_max", "scout_n"):   # the command line's ranges (validate.RANGES)
+        if solver[key] is not None:
+            _ranged("solver", key, solver[key])
+    if solver["n_max"] is not None and solver["n_max"] < solver["n"]:
+        raise JobError(f"[solver] n_max must be >= n = {solver['n']}, got {solver['n_max']}")
     mech = data.get("mechanism", {})
     scales = {}
     for name in ("gravity", "dissipation"):

@@ -39,6 +39,7 @@ sigma_tol = 1e-7
     ("[material]\ne = 2.0\n[critical]\nh = [8.0]\n", r"\[material\]: e"),
     ("[modes]\nk = [0.1]\nextra = 1\n", r"unknown key\(s\) \['extra'\] in \[modes\]"),
     ("x = [", r"not valid TOML"),
+    ("[solver]\nsigma_tol = 0\n[critical]\nh = [8.0]\n", r"\[solver\] sigma_tol must be a number in \[1e-14, 1\]"),
     ("[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2]\nkx = [0.1, 0.2]\n", r"\[modes\] kx must start at 0"),
 ])
 def test_bad_job_files_are_refused_naming_the_key(text, message):
