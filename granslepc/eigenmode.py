@@ -7,8 +7,7 @@ import dataclasses
 
 import numpy as np
 
-from . import mechanisms, perturbation, spectrum
-from .errors import InputError
+from . import mechanisms, perturbation, spectrum, validate
 from .operator import StabilityProblem
 
 
@@ -49,13 +48,8 @@ def compute(problem: StabilityProblem, which: int = 0, nev: int = 2, wavelengths
     **solve), its fields on `wavelengths` wavelengths (n_y points) and n_t times (perturbation.times), and its
     mechanism split at the mode's resolution. For an oblique mode (problem.kx != 0) the fields are those of
     the plane x = 0, and the statements' drift velocity -Im sigma / k is that of the pattern in y there."""
-    if not (isinstance(which, (int, np.integer)) and which >= 0):
-        raise InputError(f"which (index of the physical mode, rightmost first) must be an integer >= 0, got {which!r}")
-    if not (isinstance(wavelengths, (int, float)) and 0 < wavelengths <= 100):
-        raise InputError(f"wavelengths must be in (0, 100], got {wavelengths!r}")
-    for name, value, low in (("n_y", n_y, 2), ("n_t", n_t, 1)):
-        if not (isinstance(value, (int, np.integer)) and low <= value <= 10000):
-            raise InputError(f"{name} must be an integer in [{low}, 10000], got {value!r}")
+    for name, value in (("which", which), ("wavelengths", wavelengths), ("n_y", n_y), ("n_t", n_t)):
+        validate.number(name, value, validate.RANGES[name])   # the command line's ranges
     spec = spectrum.compute(problem, nev=max(nev, which + 1), **solve)
     physical = spec.physical
     if which >= len(physical):

@@ -9,6 +9,7 @@ folder; resolutions: the memory they need (:func:`memory_needed`) within --max-m
 from __future__ import annotations
 
 import math
+import numbers
 import os
 
 from .errors import InputError
@@ -94,7 +95,7 @@ def annotation(dest: str) -> str | None:
 def number(name: str, value, spec) -> None:
     """value within spec (a RANGES entry); name is the option as the user wrote it."""
     low, high, low_in, high_in, integer, _ = spec
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and not math.isnan(value)
     if ok and integer:
         ok = float(value).is_integer()
     if ok and not (math.isfinite(value) or (value == math.inf and high == math.inf)):
