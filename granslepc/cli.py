@@ -313,12 +313,12 @@ def _check_solver_args(a):
     check_resolution(a.method, a.n, a.order)
 
 
-def _scalar_for(a):
-    """The PETSc build: --scalar, else complex for oblique modes (kx != 0: the real build cannot hold them;
-    petsc_env says so where only the real build is installed)."""
-    if getattr(a, "kx", 0.0) != 0.0:
+def _scalar_for(a, oblique: bool | None = None):
+    """The PETSc build: --scalar, else complex for oblique modes (default: --kx != 0; the real build cannot
+    hold them; petsc_env says so where only the real build is installed)."""
+    if oblique if oblique is not None else getattr(a, "kx", 0.0) != 0.0:
         if a.scalar == "real":
-            raise InputError("--kx != 0 (oblique modes) needs the complex PETSc build: drop --scalar real")
+            raise InputError("oblique modes (kx != 0) need the complex PETSc build: drop --scalar real")
         return "complex"
     return a.scalar
 
@@ -461,9 +461,7 @@ def cmd_dispersion(a, petsc_argv):
     if a.kx_max is not None and a.kx != 0:
         raise InputError("give --kx (one streamwise wavenumber) or --kx-max (a map from kx = 0), not both")
     oblique_map = a.kx_max is not None
-    if oblique_map and a.scalar == "real":
-        raise InputError("--kx-max (oblique modes) needs the complex PETSc build: drop --scalar real")
-    PETSc, _ = petsc_env.import_petsc("complex" if oblique_map else _scalar_for(a), petsc_argv)
+    PETSc, _ = petsc_env.import_petsc(_scalar_for(a, oblique_map or a.kx != 0), petsc_argv)
     flow = _baseflow(a, _material(a))
     problem, solve = _solve_options(a, PETSc)
     ks = np.linspace(a.k_min, a.k_max, a.nk)
@@ -545,12 +543,7 @@ def cmd_sweep(a, petsc_argv):
     size = comm.Get_size() if comm is not None else 1
     if not (isinstance(a.ranks_per_task, int) and 1 <= a.ranks_per_task <= size and size % a.ranks_per_task == 0):
         raise InputError(f"ranks-per-task must divide the {size} MPI rank(s), got {a.ranks_per_task}")
-    scalar = a.scalar
-    if work.kx is not None:   # oblique modes: the complex build
-        if a.scalar == "real":
-            raise InputError("a job with [modes] kx (oblique modes) needs the complex PETSc build: drop --scalar real")
-        scalar = "complex"
-    PETSc, _ = petsc_env.import_petsc(scalar, petsc_argv)
+    PETSc, _ = petsc_env.import_petsc(_scalar_for(a, work.kx is not None), petsc_argv)
     if (PETSc.ScalarType().dtype.kind == "c") == work.problem.real:
         from dataclasses import replace
         work = replace(work, problem=replace(work.problem, real=not work.problem.real))
