@@ -84,6 +84,12 @@ class StabilityProblem:
             check_scale(name, getattr(self, name))
 
     @property
+    def mirror_symmetric(self) -> bool:
+        """kx = 0: y -> -y maps (sigma, X) to (conj sigma, MIRROR conj X), so the spectrum is symmetric under
+        conjugation and each conjugate pair is one mode seen twice."""
+        return self.kx == 0
+
+    @property
     def kappa(self) -> float:
         return math.hypot(self.k, self.kx)
 

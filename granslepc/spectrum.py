@@ -146,7 +146,7 @@ def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOU
     its distance to the segment: the crowd's images wander at this resolution, isolated modes do not.
     Everything right of 0 is a candidate. Spurious candidates are sorted out by the refinement."""
     values = []
-    fold = setup.problem.kx == 0     # the conjugate pairs of the mirror symmetry: one of each
+    fold = setup.problem.mirror_symmetric     # the conjugate pairs: one of each
     for size in (n, _coarse(n)):
         _, A, B, _ = setup.matrices(size, "fd", order)
         values.append(np.array([complex(s.real, abs(s.imag) if fold else s.imag)
@@ -219,7 +219,7 @@ def _solve_level(setup: Setup, n: int, targets, per_target: int, options: dict) 
         order = np.argsort(np.abs(pairs.values - target))[:per_target]
         for i in order:
             sigma, fields = complex(pairs.values[i]), fields_of(setup.problem, pairs.vectors[:, i], col_scale)
-            if sigma.imag < 0 and setup.problem.kx == 0:  # one of each conjugate pair: the mirror image, Im > 0
+            if sigma.imag < 0 and setup.problem.mirror_symmetric:  # one of each conjugate pair: its image, Im > 0
                 sigma, fields = sigma.conjugate(), _normalised(MIRROR[:, None] * fields.conj())
             if _known(sigma, level.sigma):
                 continue
