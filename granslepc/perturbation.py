@@ -24,10 +24,14 @@ def normalise(X: np.ndarray) -> np.ndarray:
     return X / X[W, int(np.argmax(np.abs(X[W])))]
 
 
+def propagating(sigma: complex) -> bool:
+    """|Im sigma| above STATIONARY |sigma|: the pattern moves."""
+    return abs(sigma.imag) > STATIONARY * max(abs(sigma), 1e-12)
+
+
 def times(sigma: complex, n_t: int) -> np.ndarray:
     """n_t times over one period (propagating) or one e-folding time (stationary), endpoint excluded."""
-    propagating = abs(sigma.imag) > STATIONARY * max(abs(sigma), 1e-12)
-    span = 2 * math.pi / abs(sigma.imag) if propagating else 1.0 / max(abs(sigma.real), 1e-12)
+    span = 2 * math.pi / abs(sigma.imag) if propagating(sigma) else 1.0 / max(abs(sigma.real), 1e-12)
     return np.arange(n_t) * span / n_t
 
 
@@ -107,4 +111,4 @@ def statements(X: np.ndarray, z: np.ndarray, sigma: complex, k: float, h: float)
             "far_density": float(np.abs(X[NU][z >= far[0]]).max() / np.abs(X[NU]).max()),
             "far_window": list(far),
             "drift_velocity": -sigma.imag / k,
-            "propagating": bool(abs(sigma.imag) > STATIONARY * max(abs(sigma), 1e-12))}
+            "propagating": propagating(sigma)}

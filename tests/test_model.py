@@ -37,3 +37,9 @@ def test_table1_values_at_a_point():
 def test_invalid_material(kwargs, name):
     with pytest.raises(ValueError, match=name):
         Material(**kwargs)
+
+
+def test_the_validation_layer_bounds_nu_m_by_the_model_limit():
+    """validate.PACKING (kept free of the sympy import of model) is model.NU_M_LIMIT."""
+    from granslepc import model, validate
+    assert validate.PACKING == model.NU_M_LIMIT
