@@ -436,8 +436,7 @@ def write_mode(path: str, mode, params: dict) -> None:
                                                      dtype=complex), {**sigma_units, "long_name": "eigenvalues met"}),
         "spectrum_kind": (("eigenvalue",), np.array([KINDS.index(s.kind) for s in mode.spectrum.modes
                                                      + mode.spectrum.rejected], dtype=np.int8),
-                          {"long_name": "kind", "flag_values": np.arange(len(KINDS), dtype=np.int8),
-                           "flag_meanings": " ".join(KINDS)})})
+                          {"long_name": "kind", **_flags(KINDS)})})
     info = {"k": problem.k, "which": mode.which, "n": m.n, "kind": m.kind, "eps": mode.eps,
             "eps_rule": f"max |eps nu1| = {AMPLITUDE:g} max nu0", "surface0": mode.surface0,
             "drift_velocity": mode.statements["drift_velocity"], "shares_closure": mode.split.closure,
