@@ -14,10 +14,11 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 
 import numpy as np
 import sympy as sp
-from scipy.integrate import solve_ivp
+from scipy.integrate import ode, solve_ivp
 from scipy.optimize import brentq
 
 from . import codegen
@@ -66,19 +67,26 @@ def _symbols_for(names, max_order):
 
 
 @functools.lru_cache(maxsize=None)
-def _compiled(typos: tuple = ()):
-    """Scalar (math-module) right-hand side and wall values in terms of the f_i values (generated once, cached)."""
+def _compiled(typos: tuple = (), g0_kind: str = "lun-savage"):
+    """Scalar (math-module) right-hand side in terms of (nu0, T0, T0', theta, e, nu_m), the constitutive
+    functions inlined, and the wall values in terms of the f_i values (generated once, cached)."""
     def build_rhs():
         rhs = lin.base_flow_rhs(typos)
-        args = (lin.NU, lin.T, lin.TP, lin.g.theta, lin.g.e, *_symbols_for(_RHS_FUNCTIONS, 1))
-        return args, [lin.to_symbols(rhs[key]) for key in ("dnu", "du", "d2T")], None
+        funcs = model.symbolic_functions(g0_kind, "table1", nu=lin.NU, e=lin.g.e, nu_m=model.NU_M)
+        inline = {sp.Symbol(f"{name}_{order}"): sp.diff(funcs[name], lin.NU, order)
+                  for name in _RHS_FUNCTIONS for order in range(2)}
+        args = (lin.NU, lin.T, lin.TP, lin.g.theta, lin.g.e, model.NU_M)
+        exprs = [lin.to_symbols(rhs[key]).xreplace(inline) for key in ("dnu", "du", "d2T")]
+        left = set().union(*(expr.free_symbols for expr in exprs)) - set(args)
+        assert not left, f"the base-flow right-hand side needs more than {_RHS_FUNCTIONS}: {left}"
+        return args, exprs, None
 
     def build_wall():
         wall = lin.base_flow_wall_values(typos)
         args = (lin.U_SLIP, lin.g.theta, lin.g.e_w, lin.g.phi, *_symbols_for(_WALL_FUNCTIONS, 0))
         return args, [lin.to_symbols(wall["T0"]), lin.to_symbols(wall["dT0"])], None
 
-    rhs_fn, _ = codegen.compiled("base_flow_rhs_scalar", typos, build_rhs, modules="math")
+    rhs_fn, _ = codegen.compiled("base_flow_rhs_inlined", (typos, g0_kind), build_rhs, modules="math")
     wall_fn, _ = codegen.compiled("base_flow_wall", typos, build_wall, modules="math")
     return rhs_fn, wall_fn
 
@@ -86,7 +94,7 @@ def _compiled(typos: tuple = ()):
 @dataclasses.dataclass
 class _Shot:
     kind: str            # 'over' (u_s too large), 'under' (too small), 'dense' (nu0 reached packing)
-    residual: float      # T0'/T0 at the cut (or at Z_LIMIT); -inf where T0 collapsed or nu0 packed
+    residual: float      # T0'/T0 where nu0 has decayed (-inf where T0 collapsed or nu0 packed)
     solution: object = None
     z_cut: float = math.nan
 
@@ -98,25 +106,58 @@ class _Shot:
 
 def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dense: bool = False,
            rtol: float = RTOL) -> _Shot:
-    rhs_fn, wall_fn = _compiled(material.paper_typos)
-    fvals = model.scalar_evaluator(material, _RHS_FUNCTIONS, 1)
-    e = material.e
+    """Integrate the base-flow ODEs (eqs 3.1-3.3) upwards from the wall values at slip velocity u_slip until
+    nu0 decays to NU_CUT nu0(0), T0 collapses or nu0 packs. dense: with the dense solution (solve_ivp);
+    otherwise the compiled DOP853 (no Python per step) stops at the step that meets an event and redoes
+    that step again by solve_ivp from its start, which locates the event exactly: both kinds of shot read
+    T0'/T0 at the same cut."""
+    rhs_fn, wall_fn = _compiled(material.paper_typos, material.g0)
+    e, nu_m = material.e, material.nu_m
     T_wall, dT_wall = wall_fn(u_slip, theta, material.e_w, material.phi,
                               *model.scalar_evaluator(material, _WALL_FUNCTIONS, 0)(nu_wall))
     nu_dense = material.nu_singular * (1 - 1e-6)
+    nu_cut, T_low = NU_CUT * nu_wall, 1e-9 * T_wall
 
     def rhs(z, s):
         nu, _, T, Tp, _ = s
         if T <= 0.0 or not (0.0 < nu < nu_dense):
             return [0.0, 0.0, 0.0, 0.0, 0.0]
-        dnu, du, d2T = rhs_fn(nu, T, Tp, theta, e, *fvals(nu))
+        dnu, du, d2T = rhs_fn(nu, T, Tp, theta, e, nu_m)
         return [dnu, du, Tp, d2T, nu]
 
+    start = [nu_wall, u_slip, T_wall, dT_wall, 0.0]
+    if dense:
+        return _dense_shot(rhs, start, 0.0, nu_cut, T_low, nu_dense, rtol)
+    found, last = [], [0.0, start]
+
+    def solout(z, s):
+        if s[0] <= nu_cut or s[2] <= T_low or s[0] >= nu_dense:
+            found.append(last[:])
+            return -1
+        last[:] = z, s.copy()
+        return 0
+
+    integrator = ode(rhs).set_integrator("dop853", rtol=rtol, atol=ATOL, nsteps=10**7)
+    integrator.set_solout(solout)
+    integrator.set_initial_value(start, 0.0)
+    with warnings.catch_warnings():   # "interrupted by solout" is how the events end a shot
+        warnings.simplefilter("ignore", UserWarning)
+        state = integrator.integrate(Z_LIMIT)
+    if found:   # the step that met an event again, with the event located exactly
+        shot = _dense_shot(rhs, found[0][1], found[0][0], nu_cut, T_low, nu_dense, rtol)
+        return _Shot(shot.kind, shot.residual, None, shot.z_cut)
+    if not integrator.successful():
+        return _Shot("under", -math.inf)
+    return _Shot("over" if state[3] > 0 else "under", state[3] / state[2])  # nu0 not decayed by Z_LIMIT
+
+
+def _dense_shot(rhs, start, z_start, nu_cut, T_low, nu_dense, rtol) -> _Shot:
+    """A shot from (z_start, start) with its dense solution and the events located exactly (solve_ivp)."""
     def decayed(z, s):
-        return s[0] - NU_CUT * nu_wall
+        return s[0] - nu_cut
 
     def collapsed(z, s):
-        return s[2] - 1e-9 * T_wall
+        return s[2] - T_low
 
     def packed(z, s):
         return s[0] - nu_dense
@@ -125,8 +166,8 @@ def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dens
         event.terminal = True
     decayed.direction = collapsed.direction = -1
     packed.direction = 1
-    sol = solve_ivp(rhs, (0.0, Z_LIMIT), [nu_wall, u_slip, T_wall, dT_wall, 0.0], method="DOP853",
-                    rtol=rtol, atol=ATOL, events=(decayed, collapsed, packed), dense_output=dense)
+    sol = solve_ivp(rhs, (z_start, Z_LIMIT), start, method="DOP853", rtol=rtol, atol=ATOL,
+                    events=(decayed, collapsed, packed), dense_output=True)
     if sol.t_events[0].size:
         z_cut, state = sol.t_events[0][0], sol.y_events[0][0]
         kind = "over" if state[3] > 0 else "under"
@@ -241,10 +282,40 @@ def solve(material: Material, theta_deg: float, nu_wall: float, u_guess: float |
             u_root = _shoot_root(shoot, where, None, u_rtol, u_stop=u_guess)
         except NoSteadyFlow:
             raise exc from None
-    shot = shoot(u_root, dense=True)
+    u_root, shot = _polished(functools.partial(shoot, dense=True), u_root, u_rtol)
     if not math.isfinite(shot.z_cut):
         raise _thick(where)
     return _characterise(material, theta_deg, nu_wall, u_root, shot)
+
+
+CUT_RESIDUAL = 1e-9    # |T0'/T0| (1/d) at the cut that the dense final shot must reach
+
+
+def _polished(dense_shoot, u: float, u_rtol: float, max_iter: int = 6) -> tuple:
+    """(u_s, dense shot) with |T0'/T0| at the cut below CUT_RESIDUAL: the root of the compiled shots is that of
+    the dense ones to the integration error, which a steep density front can amplify (e.g. phi 0.35,
+    28 deg, nu0(0) 0.59 at rtol 1e-8: 1e-5); secant steps on the dense shots then close the gap. The best
+    dense shot is kept where the steps stall."""
+    shot = dense_shoot(u)
+    best = (abs(shot.residual), u, shot)
+    previous = None
+    for _ in range(max_iter):
+        if not abs(shot.residual) > CUT_RESIDUAL or not math.isfinite(shot.residual):
+            break
+        if previous is None:
+            u_next = u * (1 + 100 * u_rtol) if shot.residual < 0 else u * (1 - 100 * u_rtol)
+        else:
+            (u_p, r_p), r = previous, shot.residual
+            if r == r_p:
+                break
+            u_next = u - r * (u - u_p) / (r - r_p)
+        previous = (u, shot.residual)
+        u, shot = u_next, dense_shoot(u_next)
+        if math.isfinite(shot.residual) and abs(shot.residual) < best[0]:
+            best = (abs(shot.residual), u, shot)
+        if abs(u - previous[0]) <= u_rtol * u:
+            break
+    return best[1], best[2]
 
 
 def _bracket(shoot, u_guess, u_stop=None):
