@@ -37,7 +37,7 @@ class TwoSided:
 
 def two_sided(problem: StabilityProblem, sigma: complex, n: int, method: str = "fd", order: int = 8,
               z_max: float | None = None, z_h: float | None = None, scalar: str | None = None,
-              direct_solver: str = "mumps", comm=None) -> TwoSided:
+              direct_solver: str = "auto", comm=None) -> TwoSided:
     """The eigenpair nearest sigma at resolution n and its left eigenvector (every rank of comm, default
     PETSc's world, assembles all rows; the solves are distributed over comm)."""
     spectrum.check_resolution(method, n, order)

@@ -280,7 +280,7 @@ def cmd_info(a, petsc_argv):
     PETSc, SLEPc = petsc_env.import_petsc(a.scalar, petsc_argv)
     import petsc4py
     import slepc4py
-    solvers = []
+    solvers = ["petsc (one rank)"]
     for name in ("mumps", "superlu_dist"):
         solvers.append(name) if PETSc.Sys.hasExternalPackage(name) else None
     info = {"granslepc": __version__, "petsc": ".".join(map(str, PETSc.Sys.getVersion())),

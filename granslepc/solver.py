@@ -13,6 +13,7 @@ PETSc/SLEPc and MPI live here (and in the sweep layer) only. Options of PETSc's 
 from __future__ import annotations
 
 import dataclasses
+import logging
 
 import numpy as np
 import scipy.linalg
@@ -22,7 +23,10 @@ import scipy.sparse.linalg as spla
 from . import petsc_env
 from .errors import InputError
 
-DIRECT_SOLVERS = ("mumps", "superlu_dist")
+DIRECT_SOLVERS = ("auto", "petsc", "mumps", "superlu_dist")
+# auto: PETSc's own sequential LU on one rank (reverse Cuthill-McKee ordering: the FD matrices are banded;
+# 2-3x faster than MUMPS there, run/bench/spectrum), MUMPS on several; petsc falls back to MUMPS on a zero pivot
+log = logging.getLogger(__name__)
 MAX_ABS = 1e6   # eigenvalues beyond this modulus are the infinite ones of the singular B
 
 
@@ -108,6 +112,19 @@ def _from_real_equivalent(vector: np.ndarray, n_fields: int) -> np.ndarray:
     return (w[:, :n_fields] + 1j * w[:, n_fields:]).ravel()
 
 
+def _padded(A, B, first: int) -> sps.csr_matrix:
+    """A with explicit zeros where B or the diagonal has entries and A has none (rows of A are global rows
+    first, first + 1, ...). SLEPc shifts A - sigma B in place; PETSc's own LU mis-factors, without an
+    error, a matrix whose pattern grew in that shift (measured on [[0, 1], [1, 0]] - 0.1 I: wrong eigenvalues),
+    so the pattern is complete beforehand."""
+    A, B = A.tocoo(), B.tocoo()
+    diagonal = np.arange(A.shape[0])
+    rows = np.concatenate([A.row, B.row, diagonal])
+    cols = np.concatenate([A.col, B.col, first + diagonal])
+    data = np.concatenate([A.data, np.zeros(B.nnz + A.shape[0], dtype=A.dtype)])
+    return sps.csr_matrix((data, (rows, cols)), shape=A.shape)
+
+
 def _petsc_matrix(PETSc, M: sps.csr_matrix, comm, rows: tuple[int, int]):
     """The AIJ matrix of which this rank owns rows [start, end); M holds either all rows or just those."""
     start, end = rows
@@ -121,7 +138,7 @@ def _petsc_matrix(PETSc, M: sps.csr_matrix, comm, rows: tuple[int, int]):
 
 
 def solve_sparse(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, target: complex, nev: int = 1,
-                 tol: float = 1e-12, direct_solver: str = "mumps", comm=None, scalar: str | None = None,
+                 tol: float = 1e-12, direct_solver: str = "auto", comm=None, scalar: str | None = None,
                  ncv: int | None = None, max_it: int = 100) -> Eigenpairs:
     """The `nev` eigenpairs nearest `target` (in modulus) by SLEPc Krylov-Schur with shift-and-invert, gathered
     on every rank. A and B hold all rows, or (distributed assembly) only this rank's rows of
@@ -150,24 +167,20 @@ def solve_sparse(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, target: co
     rows = node_partition(A.shape[1] // fields, fields, comm.getSize(), comm.getRank())
     if A.shape[0] not in (A.shape[1], rows[1] - rows[0]):
         raise ValueError(f"A holds {A.shape[0]} rows: neither all {A.shape[1]} nor this rank's {rows}")
-    Ap, Bp = _petsc_matrix(PETSc, A.tocsr(), comm, rows), _petsc_matrix(PETSc, B.tocsr(), comm, rows)
-    eps = SLEPc.EPS().create(comm)
-    eps.setOperators(Ap, Bp)
-    eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
-    eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
-    eps.setDimensions(nev_eps, ncv or max(2 * nev_eps + 10, 20))
-    eps.setTarget(shift)
-    eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
-    eps.setTolerances(tol, max_it)
-    st = eps.getST()
-    st.setType(SLEPc.ST.Type.SINVERT)
-    ksp = st.getKSP()
-    ksp.setType(PETSc.KSP.Type.PREONLY)
-    pc = ksp.getPC()
-    pc.setType(PETSc.PC.Type.LU)
-    pc.setFactorSolverType(direct_solver)
-    eps.setFromOptions()
-    eps.solve()
+    first = 0 if A.shape[0] == A.shape[1] else rows[0]
+    Ap, Bp = _petsc_matrix(PETSc, _padded(A, B, first), comm, rows), _petsc_matrix(PETSc, B.tocsr(), comm, rows)
+    chosen = direct_solver if direct_solver != "auto" else "petsc" if comm.getSize() == 1 else "mumps"
+    if chosen == "petsc" and comm.getSize() > 1:
+        raise InputError(f"direct solver 'petsc' is sequential: use mumps or superlu_dist on {comm.getSize()} ranks")
+    try:
+        eps = _solved(SLEPc, PETSc, Ap, Bp, comm, nev_eps, ncv, shift, tol, max_it, chosen)
+    except PETSc.Error as exc:
+        if direct_solver != "auto" or chosen != "petsc":
+            raise
+        # PETSc's LU does not pivot: a zero pivot (or diagonal) falls back to MUMPS, which does
+        log.warning("PETSc's LU failed at target %s (%s): solving with MUMPS", target,
+                    str(exc).strip().splitlines()[-1])
+        eps = _solved(SLEPc, PETSc, Ap, Bp, comm, nev_eps, ncv, shift, tol, max_it, "mumps")
     nconv = eps.getConverged()
     vr, vi = Ap.createVecs()
     scatter, full = PETSc.Scatter.toAll(vr)
@@ -203,3 +216,32 @@ def solve_sparse(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, target: co
     size = A.shape[1] // (2 if equivalent else 1)
     vectors = np.array(vectors).T if vectors else np.zeros((size, 0), complex)
     return Eigenpairs(np.array(values, dtype=complex), vectors, np.array(residuals), info)
+
+
+def _solved(SLEPc, PETSc, Ap, Bp, comm, nev, ncv, shift, tol, max_it, direct_solver):
+    """The EPS of Krylov-Schur shift-and-invert at `shift` with an LU of `direct_solver`, solved (PETSc's
+    options database applied last: it overrides every setting)."""
+    eps = SLEPc.EPS().create(comm)
+    eps.setOperators(Ap, Bp)
+    eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
+    eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
+    eps.setDimensions(nev, ncv or max(2 * nev + 10, 20))
+    eps.setTarget(shift)
+    eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
+    eps.setTolerances(tol, max_it)
+    st = eps.getST()
+    st.setType(SLEPc.ST.Type.SINVERT)
+    ksp = st.getKSP()
+    ksp.setType(PETSc.KSP.Type.PREONLY)
+    pc = ksp.getPC()
+    pc.setType(PETSc.PC.Type.LU)
+    pc.setFactorSolverType(direct_solver)
+    if direct_solver == "petsc":
+        pc.setFactorOrdering(PETSc.Mat.OrderingType.RCM)
+    eps.setFromOptions()
+    try:
+        eps.solve()
+    except PETSc.Error:
+        eps.destroy()
+        raise
+    return eps

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, PROPAGATING, STATIONARY, flow
-from granslepc import spectrum
+from granslepc import solver, spectrum
 from granslepc.operator import StabilityProblem
 
 THIN = (18.613039587195143, 0.21857469557225992)   # h 5, nubar 0.2 (inverse map from the guess 18.6, 0.21)
@@ -156,15 +156,29 @@ def test_exact_far_field_converges_faster_in_z_max(is_real):
 
 
 @pytest.mark.scalar
-def test_superlu_dist_equals_mumps(is_real):
+@pytest.mark.parametrize("other", ["superlu_dist", "petsc"])
+def test_direct_solvers_agree_with_mumps(is_real, other):
     problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
-    mumps = spectrum.compute(problem, nev=2, n=200, near=[0.059 + 0.072j, -0.075 + 0.419j])
-    superlu = spectrum.compute(problem, nev=2, n=200, near=[0.059 + 0.072j, -0.075 + 0.419j],
-                               direct_solver="superlu_dist")
-    assert "superlu_dist" in superlu.info["solver"] and "mumps" in mumps.info["solver"]
-    assert len(mumps.modes) == len(superlu.modes) == 2
-    for a, b in zip(mumps.modes, superlu.modes):
+    mumps = spectrum.compute(problem, nev=2, n=200, near=[0.059 + 0.072j, -0.075 + 0.419j], direct_solver="mumps")
+    found = spectrum.compute(problem, nev=2, n=200, near=[0.059 + 0.072j, -0.075 + 0.419j], direct_solver=other)
+    assert f"lu {other})" in found.info["solver"] and "lu mumps)" in mumps.info["solver"]
+    assert len(mumps.modes) == len(found.modes) == 2
+    for a, b in zip(mumps.modes, found.modes):
         assert abs(a.sigma - b.sigma) < 1e-10, (a.sigma, b.sigma)
+
+
+@pytest.mark.scalar
+@pytest.mark.parametrize("target", [0.1, 0.1 + 0.01j, 0.0])
+def test_petsc_lu_pattern_and_fallback(is_real, target, caplog):
+    """PETSc's own LU (the one-rank default) on a matrix without stored diagonal: right eigenvalues (the
+    pattern is completed before SLEPc shifts it), and a zero pivot (target 0) falls back to MUMPS."""
+    import scipy.sparse as sps
+    A = sps.csr_matrix(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 2.0]]))
+    pairs = solver.solve_sparse(A, sps.identity(3, format="csr"), 1, target, nev=3)
+    assert np.allclose(sorted(pairs.values.real), [-1.0, 1.0, 2.0], atol=1e-12), pairs.values
+    assert np.all(pairs.residuals < 1e-12)
+    assert ("lu mumps)" if target == 0.0 else "lu petsc)") in pairs.info["solver"]
+    assert ("solving with MUMPS" in caplog.text) == (target == 0.0)
 
 
 @pytest.mark.scalar
