@@ -13,6 +13,8 @@ works in three steps:
 3. resolve: while a kept mode's eigenfunction is consistent between the two resolutions (correlation >=
    EIGENFUNCTION_MATCH) but its error is above sigma_tol max(|sigma|, sigma_floor), n grows by GROWTH, up to
    n_max (sigma_floor: a scale below which the error is absolute, e.g. near a stationary marginal mode).
+   The modes above target are solved first at the raised n (a probe); only where one of them moves by less
+   than CONVERGING times its error are the other kept modes solved there too, else the level stays.
 
 Kinds: physical (error within target), unresolved (consistent eigenfunction, error above target at n_max),
 spurious (the two resolutions disagree), continuum (on the segment, or a motionless density perturbation).
@@ -256,7 +258,7 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0)
 def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str = "fd", order: int = 8,
             z_max: float | None = None, z_h: float | None = None, sigma_tol: float = SIGMA_TOL,
             sigma_floor: float = 0.0, n_max: int | None = None, near=None, target: complex | None = None,
-            scalar: str | None = None, comm=None, direct_solver: str = "mumps", scout_n: int = SCOUT_N) -> Spectrum:
+            scalar: str | None = None, comm=None, direct_solver: str = "auto", scout_n: int = SCOUT_N) -> Spectrum:
     """The `nev` rightmost isolated modes (see the module docstring), whatever the sign of Re sigma.
 
     near: points to refine instead of the scout's candidates (continuation); target: one point, the `nev`
@@ -295,10 +297,15 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
         previous = [(fine.sigma[i], kinds[i][1]) for i in kept]
         if not pending or round(GROWTH * n) > n_max:
             break
+        raised = int(round(GROWTH * n))
+        probe = _solve_level(setup, raised, offset([fine.sigma[i] for i in pending]), 1, options)
+        if not any(_improved(probe, fine.sigma[i], kinds[i][1]) for i in pending):
+            break   # the pending modes' errors do not fall: they stay unresolved at this level
         rejected += _rejected(fine, kinds, n)
-        n = int(round(GROWTH * n))
+        n = raised
+        rest = [fine.sigma[i] for i in kept if i not in pending]
         coarse = _subset(fine, kept)
-        fine = _solve_level(setup, n, offset(coarse.sigma), 1, options)
+        fine = _merged(probe, _solve_level(setup, n, offset(rest), 1, options))
         levels.append(n)
     modes = [_mode(fine, i, kinds[i], n) for i in kept][:nev]
     rejected += _rejected(fine, kinds, n)
@@ -319,6 +326,19 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     if target is not None:
         info["target"] = [complex(target).real, complex(target).imag]
     return Spectrum(problem, fine.disc, modes, rejected, segment, info)
+
+
+def _improved(probe: _Level, sigma: complex, error: float) -> bool:
+    """The probe at the raised resolution moved sigma by less than CONVERGING times its error: raising pays."""
+    return bool(probe.sigma) and float(np.min(np.abs(np.array(probe.sigma) - sigma))) <= CONVERGING * error
+
+
+def _merged(first: _Level, second: _Level) -> _Level:
+    """The eigenpairs of two sets of solves at one resolution, each mode once."""
+    keep = [i for i, s in enumerate(second.sigma) if not _known(s, first.sigma)]
+    return _Level(first.disc, *(getattr(first, name) + [getattr(second, name)[i] for i in keep]
+                                for name in ("sigma", "fields", "residual", "moving")),
+                  first.reports + second.reports)
 
 
 def _converging(sigma: complex, error: float, previous) -> bool:
