@@ -112,8 +112,9 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
         raise InputError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
     if guess is not None:
         return continued(material, h, nubar, guess, tol, max_iter)[0]
+    theta, nu_wall, jacobian = _locate(guess_table(material), h, nubar)
     try:
-        return continued(material, h, nubar, _locate(guess_table(material), h, nubar), tol, max_iter)[0]
+        return continued(material, h, nubar, (theta, nu_wall), tol, max_iter, jacobian=jacobian)[0]
     except NoSteadyFlow:
         return continued(material, h, nubar, refined_guess(material, h, nubar), tol, max_iter)[0]
 
@@ -217,17 +218,19 @@ def write_guess_table(table: GuessTable, path: str) -> None:
 def refined_guess(material: Material, h: float, nubar: float) -> tuple:
     """(theta, nu_wall) for the inverse map: located on the guess table, then on two local 5 x 5 atlases around
     that point (GUESS_REFINE), each by interpolation over the triangle holding the target."""
-    theta, nu = _locate(guess_table(material), h, nubar)
+    theta, nu, _ = _locate(guess_table(material), h, nubar)
     for half_width, factor in GUESS_REFINE:
         grid = Grid.spaced((max(theta - half_width, 0.5), min(theta + half_width, 89.5)), 5,
                            (nu / factor, min(nu * factor, 0.999 * material.nu_m)), 5)
-        theta, nu = _locate(atlas.compute(material, grid, h_max=math.inf, rtol=1e-6, roots=False), h, nubar)
+        theta, nu, _ = _locate(atlas.compute(material, grid, h_max=math.inf, rtol=1e-6, roots=False), h, nubar)
     return theta, nu
 
 
 def _locate(table, h: float, nubar: float) -> tuple:
-    """Linear interpolation of (theta, log nu0(0)) over the atlas triangle (half a grid cell, all three corners
-    flows) whose image in (log h, nubar) holds the target, else the atlas flow nearest to it."""
+    """(theta, nu0(0), J): linear interpolation of (theta, log nu0(0)) over the atlas triangle (half a grid
+    cell, all three corners flows) whose image in (log h, nubar) holds the target, with J the triangle's
+    Jacobian d(log h, nubar)/d(theta, log nu0(0)) (Newton's first one); else the atlas flow nearest to it and
+    J None."""
     material = table.material
     ok = table.status == 0
     if not ok.any():
@@ -248,9 +251,11 @@ def _locate(table, h: float, nubar: float) -> tuple:
                 w1, w2 = np.linalg.solve(M, target - P[0])
                 if w1 >= 0 and w2 >= 0 and w1 + w2 <= 1:
                     w = np.array([1 - w1 - w2, w1, w2])
-                    return float(w @ [T[p] for p in tri]), float(math.exp(w @ [N[p] for p in tri]))
+                    Q = np.array([[T[p] for p in tri], [N[p] for p in tri]])
+                    J = M @ np.linalg.inv(Q[:, 1:] - Q[:, :1])
+                    return float(w @ Q[0]), float(math.exp(w @ Q[1])), J
     scale = np.array([np.nanstd(X[ok]), np.nanstd(Y[ok])])
     d = np.where(ok, np.hypot((X - target[0]) / scale[0], (Y - target[1]) / scale[1]), np.inf)
     i, j = np.unravel_index(np.argmin(d), d.shape)
-    return float(T[i, j]), float(math.exp(N[i, j]))
+    return float(T[i, j]), float(math.exp(N[i, j])), None
 
