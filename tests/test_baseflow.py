@@ -86,3 +86,20 @@ def test_inverse_from_a_guess_without_flow_is_reported():
     """(h 3, nubar 0.02) has a steady flow (theta about 18 degrees), but not from a guess above the range."""
     with pytest.raises(baseflow.NoSteadyFlow, match="initial guess theta = 30"):
         inverse.solve(Material(), 3.0, 0.02, guess=(30.0, 0.3))
+
+
+def test_compiled_shots_agree_with_dense_shots():
+    """The root finder's shots (compiled DOP853, the event step redone by solve_ivp) and the dense shots
+    (solve_ivp throughout) give the same kind, and T0'/T0 and the cut to the integration error, on both sides
+    of point B's slip velocity and where T0 collapses."""
+    material = Material(e=0.6, phi=0.05)
+    theta, nu_wall = math.radians(21.270943298), 0.06148000876
+    for u in (1.0, 24.0, 24.41, 24.43):
+        fast = baseflow._shoot(material, theta, nu_wall, u)
+        dense = baseflow._shoot(material, theta, nu_wall, u, dense=True)
+        assert fast.kind == dense.kind, u
+        if math.isfinite(dense.residual):
+            assert fast.residual == pytest.approx(dense.residual, rel=1e-5), u
+            assert fast.z_cut == pytest.approx(dense.z_cut, rel=1e-5), u
+        else:
+            assert fast.residual == -math.inf, u
