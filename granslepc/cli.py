@@ -492,8 +492,12 @@ def cmd_dispersion(a, petsc_argv):
 def _oblique_map(a, flow, problem, ks, solve, PETSc) -> int:
     import numpy as np
     from . import oblique
+    from . import sweep
     kxs = np.linspace(0.0, a.kx_max, a.nkx)
-    m = oblique.compute(flow, kxs, ks, problem, nev=a.nev, **solve)
+    comm, mapper = sweep.world(), map
+    if comm is not None and comm.Get_size() > 1:   # the rows dealt over the ranks, each solved on its own
+        solve, mapper = {**solve, "comm": PETSc.COMM_SELF}, sweep.mapper(comm, progress=not a.quiet)
+    m = oblique.compute(flow, kxs, ks, problem, nev=a.nev, mapper=mapper, **solve)
     if PETSc.COMM_WORLD.getRank() != 0:
         return 0
     summary = {"baseflow": flow.summary(), "kx": kxs.tolist(), "k": ks.tolist(),

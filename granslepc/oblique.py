@@ -9,6 +9,7 @@ mode maximises Re sigma of the rightmost mode over (kx, log k) by Nelder-Mead fr
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -34,21 +35,29 @@ class ObliqueMap:
     transverse: dict         # the most dangerous transverse mode (kx = 0 row), dispersion.most_dangerous
 
 
-def compute(flow: BaseFlow, kxs, ks, problem: Problem, nev: int = 2, optimise: bool = True, **solve) -> ObliqueMap:
+def compute(flow: BaseFlow, kxs, ks, problem: Problem, nev: int = 2, optimise: bool = True, mapper=map,
+            **solve) -> ObliqueMap:
     """The map over kxs (>= 0, increasing, the first 0 for the transverse reference) x ks and the most
-    dangerous mode; problem.real must be False (the complex formulation)."""
+    dangerous mode; problem.real must be False (the complex formulation). mapper(func, rows) computes the
+    rows (one dispersion relation per kx): the builtin map, or sweep.mapper(comm) to deal them over MPI ranks
+    (then `solve` must hold each rank's own communicator); the optimisation runs on every rank alike."""
     kxs = np.asarray(kxs, dtype=float)
     if kxs.ndim != 1 or kxs.size < 1 or kxs[0] != 0 or np.any(np.diff(kxs) <= 0) or not np.all(np.isfinite(kxs)):
         raise InputError(f"kx must be increasing streamwise wavenumbers starting at 0, got {kxs.tolist()!r}")
     if problem.real:
         raise InputError("oblique modes need the complex formulation (Problem(real=False), complex PETSc build)")
-    rows = [dispersion.compute(flow, ks, nev=nev, problem=dataclasses.replace(problem, kx=float(kx)),
-                               optimise=kx == 0 and optimise, **solve) for kx in kxs]
+    rows = list(mapper(functools.partial(_row, flow, ks, problem, nev, optimise, solve), list(kxs)))
     sigma, error, kind, n = (np.array([getattr(d, name) for d in rows]) for name in ("sigma", "error", "kind", "n"))
     best = _grid_best(kxs, np.asarray(ks, dtype=float), sigma)
     if optimise:
         best = _optimise(flow, problem, kxs, np.asarray(ks, dtype=float), sigma, best, nev, **solve)
     return ObliqueMap(kxs, np.asarray(ks, dtype=float), sigma, error, kind, n, best, rows[0].most_dangerous)
+
+
+def _row(flow, ks, problem, nev, optimise, solve, kx):
+    """The dispersion relation at one kx (the transverse row kx = 0 with its own maximum in k)."""
+    return dispersion.compute(flow, ks, nev=nev, problem=dataclasses.replace(problem, kx=float(kx)),
+                              optimise=kx == 0 and optimise, **solve)
 
 
 def _grid_best(kxs, ks, sigma) -> dict:

@@ -71,3 +71,22 @@ def test_atlas_two_ranks_equal_serial(is_real):
     for name in atlas.QUANTITIES:
         assert np.array_equal(par.table[name], ser.table[name], equal_nan=True), name
     assert par.existence == ser.existence and par.boundary == ser.boundary
+
+
+@pytest.mark.mpi
+def test_oblique_map_rows_over_two_ranks_equal_serial(petsc, world, is_real):
+    """The (kx, k) map's rows dealt over the ranks (each solved on its own rank), as `granslepc dispersion
+    --kx-max` does under mpirun, equal the serial map exactly, on every rank."""
+    from mpi4py import MPI
+
+    from granslepc import oblique, sweep
+    from granslepc.dispersion import Problem
+    if is_real:
+        pytest.skip("oblique modes need the complex build: the complex pass checks them")
+    b, kxs, ks = flow(*POINT_B), [0.0, 0.03, 0.06], [0.15, 0.25]
+    options = dict(nev=1, optimise=False, n=200, sigma_tol=1e-6, comm=petsc.COMM_SELF)
+    par = oblique.compute(b, kxs, ks, Problem(real=False), mapper=sweep.mapper(MPI.COMM_WORLD, progress=False),
+                          **options)
+    ser = oblique.compute(b, kxs, ks, Problem(real=False), **options)
+    assert np.array_equal(par.sigma, ser.sigma, equal_nan=True) and np.all(np.isfinite(ser.sigma))
+    assert par.most_dangerous == ser.most_dangerous
