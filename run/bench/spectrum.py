@@ -33,7 +33,7 @@ def problem(name):
 
 def bench_solve(sizes):
     p = problem("B")
-    setup = spectrum._Setup(p, "fd", 8, spectrum.default_z_max(p.baseflow.h, p.k), p.baseflow.h)
+    setup = spectrum.Setup.of(p, "fd", 8, None, None)
     for n in sizes:
         _, A, B, _ = setup.matrices(n)
         start = time.perf_counter()
