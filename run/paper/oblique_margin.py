@@ -1,10 +1,10 @@
 """How the marginal point moves when oblique modes are included (issue 13, docs/oblique-modes.md).
 
-Usage: .venv/bin/python run/paper/oblique_margin.py H NUBAR_STABLE NUBAR_UNSTABLE [OUT.json]
+Usage: .venv/bin/python run/paper/oblique_margin.py H NUBAR_STABLE NUBAR_UNSTABLE [OUT.json [K_MIN]]
 Along the thickness H (e 0.6, phi 0.05), with G_t(nubar) = max_k Re sigma of the transverse modes and
-G_o(nubar) = max over (kx, k) (oblique.compute: the map kx 0-0.08 (5) x k 0.04-0.5 (7, log-spaced), then
-Nelder-Mead; FD order 8, n 300, sigma_tol 1e-6), each zero is located by Brent's method in nubar to 2e-4
-from a bracket [NUBAR_STABLE, NUBAR_UNSTABLE] of the transverse margin; where G_o is still positive at
+G_o(nubar) = max over (kx, k) (oblique.compute: the map kx 0-0.08 (5) x k K_MIN-0.5 (8, log-spaced; K_MIN
+0.04 by default), then Nelder-Mead; FD order 8, n 300, sigma_tol 1e-6), each zero is located by Brent's
+method in nubar to 2e-4 from a bracket [NUBAR_STABLE, NUBAR_UNSTABLE] of the transverse margin; where G_o is still positive at
 NUBAR_STABLE the bracket is widened towards the stable side in steps of 0.01.
 """
 import json
@@ -21,11 +21,12 @@ from granslepc.dispersion import Problem
 from granslepc.model import Material
 
 KXS = np.linspace(0.0, 0.08, 5)
-KS = np.geomspace(0.04, 0.5, 7)
+K_MAX, NK = 0.5, 8
 XTOL = 2e-4
 
 
-def main(h, stable, unstable, out="oblique-margin.json"):
+def main(h, stable, unstable, out="oblique-margin.json", k_min=0.04):
+    ks = np.geomspace(float(k_min), K_MAX, NK)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     petsc_env.import_petsc("complex")
     material = Material(e=0.6, phi=0.05)
@@ -35,7 +36,7 @@ def main(h, stable, unstable, out="oblique-margin.json"):
         if nubar not in evaluated:
             start = time.time()
             flow = inverse.solve(material, h, nubar)
-            m = oblique.compute(flow, KXS, KS, Problem(real=False), nev=1, n=300, sigma_tol=1e-6)
+            m = oblique.compute(flow, KXS, ks, Problem(real=False), nev=1, n=300, sigma_tol=1e-6)
             evaluated[nubar] = {"nubar": nubar, "transverse": m.transverse, "oblique": m.most_dangerous,
                                 "theta_deg": flow.theta_deg, "nu_wall": flow.nu_wall, "seconds": time.time() - start}
             logging.info("h %g nubar %.5f: G_t %.6f (k %.4f), G_o %.6f (kx %.4f, k %.4f), %.0f s", h, nubar,
@@ -56,7 +57,7 @@ def main(h, stable, unstable, out="oblique-margin.json"):
         root = brentq(g, a, hi, xtol=XTOL)
         margins[which] = {"nubar": root, **growth(root)[which]}
     result = {"h": h, "margins": margins, "evaluated": sorted(evaluated.values(), key=lambda e: e["nubar"]),
-              "map": {"kx": KXS.tolist(), "k": KS.tolist()}, "xtol": XTOL}
+              "map": {"kx": KXS.tolist(), "k": ks.tolist()}, "xtol": XTOL}
     with open(out, "w") as fh:
         json.dump(result, fh, indent=1, default=float)
     shift = (margins["oblique"]["nubar"] - margins["transverse"]["nubar"]
@@ -67,4 +68,4 @@ def main(h, stable, unstable, out="oblique-margin.json"):
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), *sys.argv[4:5])
+    main(float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), *sys.argv[4:6])
