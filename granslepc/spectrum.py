@@ -287,20 +287,26 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     rejected = []
     fine = _solve_level(setup, n, targets, per_target, options)
     coarse = _solve_level(setup, _coarse(n), offset(fine.sigma), 1, options)
-    levels, previous = [n], []
+    levels, previous, demoted = [n], [], set()
     while True:
         kinds = _classify(fine, coarse, segment, sigma_tol, sigma_floor)
+        for i in demoted:   # a probe at the raised n found these spurious
+            kinds[i] = ("spurious", kinds[i][1])
         kept = sorted((i for i, (kind, _) in enumerate(kinds) if kind in ("physical", "unresolved")),
                       key=lambda i: -fine.sigma[i].real)[:nev + SPARE]
         pending = [i for i in kept[:nev] if kinds[i][0] == "unresolved"
                    and _converging(fine.sigma[i], kinds[i][1], previous)]
-        previous = [(fine.sigma[i], kinds[i][1]) for i in kept]
         if not pending or round(GROWTH * n) > n_max:
             break
         raised = int(round(GROWTH * n))
         probe = _solve_level(setup, raised, offset([fine.sigma[i] for i in pending]), 1, options)
-        if not any(_improved(probe, fine.sigma[i], kinds[i][1]) for i in pending):
+        verdicts = _probed(probe, fine, pending, kinds, segment, sigma_tol, sigma_floor)
+        if "spurious" in verdicts.values():
+            demoted |= {i for i, v in verdicts.items() if v == "spurious"}
+            continue   # the kept modes chosen again at this level without them
+        if "improved" not in verdicts.values():
             break   # the pending modes' errors do not fall: they stay unresolved at this level
+        demoted, previous = set(), [(fine.sigma[i], kinds[i][1]) for i in kept]
         rejected += _rejected(fine, kinds, n)
         n = raised
         rest = [fine.sigma[i] for i in kept if i not in pending]
@@ -328,9 +334,20 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
     return Spectrum(problem, fine.disc, modes, rejected, segment, info)
 
 
-def _improved(probe: _Level, sigma: complex, error: float) -> bool:
-    """The probe at the raised resolution moved sigma by less than CONVERGING times its error: raising pays."""
-    return bool(probe.sigma) and float(np.min(np.abs(np.array(probe.sigma) - sigma))) <= CONVERGING * error
+def _probed(probe: _Level, fine: _Level, pending, kinds, segment, sigma_tol, sigma_floor) -> dict:
+    """Each pending mode i of `fine` against its counterpart in the probe at the raised n: 'spurious' (the
+    two resolutions disagree, as _classify judges), 'improved' (moved by at most CONVERGING times its error:
+    raising pays) or 'stalled'."""
+    if not probe.sigma:
+        return {i: "spurious" for i in pending}
+    judged = _classify(probe, _subset(fine, pending), segment, sigma_tol, sigma_floor)
+    out = {}
+    for i in pending:
+        j = int(np.argmin(np.abs(np.array(probe.sigma) - fine.sigma[i])))
+        kind, error = judged[j]
+        out[i] = ("spurious" if kind in ("spurious", "continuum")
+                  else "improved" if error <= CONVERGING * kinds[i][1] else "stalled")
+    return out
 
 
 def _merged(first: _Level, second: _Level) -> _Level:
