@@ -286,7 +286,9 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         n = np.zeros(shape + per_flow, dtype=np.int32)
         status, message = _statuses(flow_tasks, records, shape)
         flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
-        best = {name: np.full(shape, np.nan) for name in ("kx_max", "k_max", "growth_max", "frequency_max")}
+        best = {name: np.full(shape, np.nan) for name in ("kx_max", "k_max", "growth_max", "frequency_max",
+                                                          "k_max_transverse", "growth_max_transverse",
+                                                          "frequency_max_transverse")}
         for t in flow_tasks:
             at = tuple(t.params["at"])
             r = records.get(t.index, {})
@@ -304,6 +306,9 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                 md = r["most_dangerous"]
                 for key, name in (("kx", "kx_max"), ("k", "k_max"), ("re", "growth_max"), ("im", "frequency_max")):
                     best[name][at] = np.nan if md.get(key, 0.0) is None else md.get(key, 0.0)
+                    if key != "kx" and md.get("transverse"):   # oblique jobs: the kx = 0 optimum beside it
+                        value = md["transverse"].get(key)
+                        best[f"{name}_transverse"][at] = np.nan if value is None else value
         full = dims + axes
         data["sigma"] = (full, sigma, {"units": SIGMA_UNITS, "long_name": "eigenvalue: growth rate + i frequency"})
         data["error"] = (full, error, {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)|"})
@@ -324,6 +329,13 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                                                        "long_name": "max Re sigma over k (and kx)"})
         data["frequency_max"] = (dims, best["frequency_max"], {"units": SIGMA_UNITS,
                                                              "long_name": "Im sigma of the most dangerous mode"})
+        if job.kx is not None:
+            for name, units, long_name in (("k_max", "1/d", "k of the most dangerous transverse mode"),
+                                           ("growth_max", SIGMA_UNITS, "max Re sigma over k at kx = 0"),
+                                           ("frequency_max", SIGMA_UNITS,
+                                            "Im sigma of the most dangerous transverse mode")):
+                data[f"{name}_transverse"] = (dims, best[f"{name}_transverse"], {"units": units,
+                                                                                 "long_name": long_name})
     crit_tasks = [t for t in job.tasks if t.kind == "critical"]
     if crit_tasks:
         hs = np.array([t.params["h"] for t in crit_tasks])

@@ -224,6 +224,9 @@ def test_an_oblique_job_has_a_kx_axis_and_the_most_dangerous_mode_over_kx_and_k(
         sigma = ds.sigma.values[0, 0, :, :, 0]
         assert 0 < float(ds.kx_max.values[0, 0]) < 0.04 + 1e-12 and 0.16 <= float(ds.k_max.values[0, 0]) <= 0.24
         assert float(ds.growth_max.values[0, 0]) >= np.nanmax(sigma.real)
+        transverse_max = float(ds.growth_max_transverse.values[0, 0])   # the kx = 0 row's own optimum in k
+        assert np.nanmax(sigma[0].real) - 1e-9 <= transverse_max < float(ds.growth_max.values[0, 0])
+        assert 0.16 <= float(ds.k_max_transverse.values[0, 0]) <= 0.24 and ds.k_max_transverse.attrs["units"] == "1/d"
     transverse = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2), nev=1, n=300, sigma_tol=1e-6).modes[0]
     assert abs(sigma[0, 1] - transverse.sigma) < 1e-6
     r = subprocess.run([sys.executable, "-m", "granslepc", "spectrum", "--theta", str(POINT_B[0]), "--nu-wall",
