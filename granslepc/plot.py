@@ -144,6 +144,33 @@ def _oblique_maps(ds, plt, title, prefix) -> list[str]:
     return written
 
 
+def _oblique_overview(ds, plt, title, prefix) -> list[str]:
+    """Over the flows of an oblique sweep: the growth rate of the most dangerous mode over (kx, k) against
+    the most dangerous transverse one (growth_max_transverse, else the kx = 0 row's best k), and the tilt
+    atan(kx / k) of the most dangerous wave vector from the transverse direction; one line per value of the
+    first flow coordinate."""
+    import numpy as np
+    a, b = ds.sigma.dims[:2]
+    if "growth_max_transverse" in ds:
+        transverse = ds.growth_max_transverse.values
+    else:
+        transverse = np.nanmax(ds.sigma.values[:, :, 0, :, 0].real, axis=-1)
+    tilt = np.degrees(np.arctan2(ds.kx_max.values, ds.k_max.values))
+    fig, (g_ax, t_ax) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for i, x in enumerate(ds[a].values):
+        line, = g_ax.plot(ds[b].values, ds.growth_max.values[i], "o-", label=f"{a} = {x:g}, over (kx, k)")
+        g_ax.plot(ds[b].values, transverse[i], "s--", color=line.get_color(), mfc="none", label=f"{a} = {x:g}, kx = 0")
+        t_ax.plot(ds[b].values, tilt[i], "o-", color=line.get_color(), label=f"{a} = {x:g}")
+    g_ax.axhline(0, c="k", lw=0.6)
+    g_ax.set_ylabel(r"max Re $\sigma$ / $\sqrt{g/d}$")
+    t_ax.set_ylabel(r"tilt atan($k_x / k$) / degree")
+    for ax in (g_ax, t_ax):
+        ax.set_xlabel(b)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"most dangerous oblique and transverse modes ({title})", fontsize=9)
+    return _save(fig, f"{prefix}-oblique-overview")
+
+
 PAPER_POINTS = {"A": (12.8, 0.08), "B": (12.8, 0.13), "C": (12.8, 0.16)}   # figure 4 of the paper
 
 
@@ -179,6 +206,8 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
             written += _save(fig, f"{prefix}-dispersion")
         if "kx" in ds.dims:
             written += _oblique_maps(ds, plt, title, prefix)
+            if ds.sigma.shape[0] * ds.sigma.shape[1] > 1:
+                written += _oblique_overview(ds, plt, title, prefix)
         if "marginal_nubar" in ds:
             h = np.repeat(ds.h_critical.values[:, None], ds.sizes["crossing"], axis=1)
             nubar, stationary = ds.marginal_nubar.values, ds.marginal_stationary.values

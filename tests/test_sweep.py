@@ -236,3 +236,23 @@ def test_an_oblique_job_has_a_kx_axis_and_the_most_dangerous_mode_over_kx_and_k(
     assert abs(sigma[1, 1] - complex(lead["re"], lead["im"])) < 1e-6
     assert cli.main(["plot", str(out), "-o", str(tmp_path / "fig"), "--quiet"]) == 0
     assert (tmp_path / "fig-oblique-0-0.png").stat().st_size > 10000
+
+
+def test_oblique_overview_figure_of_a_multi_flow_sweep(tmp_path):
+    """The overview over the flows of an oblique sweep: the most dangerous growth over (kx, k) and at kx = 0,
+    and the tilt; drawn from the file's variables (here a small synthetic sweep), PNG and PDF."""
+    import xarray as xr
+    from PIL import Image
+
+    from granslepc import plot
+    h, nubar, kx, k = [9.0, 12.8], [0.1, 0.16, 0.22], [0.0, 0.04], [0.1, 0.2]
+    rng = np.random.default_rng(0)
+    sigma = rng.normal(size=(2, 3, 2, 2, 1)) * 0.05 + 1j * rng.normal(size=(2, 3, 2, 2, 1))
+    ds = xr.Dataset({"sigma": (("h", "nubar", "kx", "k", "mode"), sigma),
+                     "growth_max": (("h", "nubar"), sigma.real.max(axis=(2, 3, 4))),
+                     "kx_max": (("h", "nubar"), np.full((2, 3), 0.03)), "k_max": (("h", "nubar"), np.full((2, 3), 0.15))},
+                    coords={"h": h, "nubar": nubar, "kx": kx, "k": k})
+    written = plot._oblique_overview(ds, plot._pyplot(), "synthetic", str(tmp_path / "s"))
+    assert sorted(os.path.basename(p) for p in written) == ["s-oblique-overview.pdf", "s-oblique-overview.png"]
+    image = np.asarray(Image.open(tmp_path / "s-oblique-overview.png").convert("L"))
+    assert image.shape[0] > 300 and image.shape[1] > 400 and image.std() > 10
