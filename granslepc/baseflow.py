@@ -127,7 +127,7 @@ def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dens
 
     start = [nu_wall, u_slip, T_wall, dT_wall, 0.0]
     if dense:
-        return _dense_shot(rhs, start, 0.0, nu_cut, T_low, nu_dense, rtol)
+        return _exact_shot(rhs, start, 0.0, nu_cut, T_low, nu_dense, rtol, dense=True)
     found, last = [], [0.0, start]
 
     def solout(z, s):
@@ -144,15 +144,15 @@ def _shoot(material: Material, theta: float, nu_wall: float, u_slip: float, dens
         warnings.simplefilter("ignore", UserWarning)
         state = integrator.integrate(Z_LIMIT)
     if found:   # the step that met an event again, with the event located exactly
-        shot = _dense_shot(rhs, found[0][1], found[0][0], nu_cut, T_low, nu_dense, rtol)
-        return _Shot(shot.kind, shot.residual, None, shot.z_cut)
+        return _exact_shot(rhs, found[0][1], found[0][0], nu_cut, T_low, nu_dense, rtol, dense=False)
     if not integrator.successful():
         return _Shot("under", -math.inf)
     return _Shot("over" if state[3] > 0 else "under", state[3] / state[2])  # nu0 not decayed by Z_LIMIT
 
 
-def _dense_shot(rhs, start, z_start, nu_cut, T_low, nu_dense, rtol) -> _Shot:
-    """A shot from (z_start, start) with its dense solution and the events located exactly (solve_ivp)."""
+def _exact_shot(rhs, start, z_start, nu_cut, T_low, nu_dense, rtol, dense: bool) -> _Shot:
+    """A shot from (z_start, start) with the events located exactly (solve_ivp), and its dense solution
+    where asked (only then: a step that degenerates near packing would break the dense interpolant)."""
     def decayed(z, s):
         return s[0] - nu_cut
 
@@ -167,7 +167,7 @@ def _dense_shot(rhs, start, z_start, nu_cut, T_low, nu_dense, rtol) -> _Shot:
     decayed.direction = collapsed.direction = -1
     packed.direction = 1
     sol = solve_ivp(rhs, (z_start, Z_LIMIT), start, method="DOP853", rtol=rtol, atol=ATOL,
-                    events=(decayed, collapsed, packed), dense_output=True)
+                    events=(decayed, collapsed, packed), dense_output=dense)
     if sol.t_events[0].size:
         z_cut, state = sol.t_events[0][0], sol.y_events[0][0]
         kind = "over" if state[3] > 0 else "under"

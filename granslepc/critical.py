@@ -152,8 +152,11 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
         if known is None:
             flow, jacobian = inverse.solve(material, h, nubar), None
         else:
-            flow, jacobian = inverse.continued(material, h, nubar, (known.flow.theta_deg, known.flow.nu_wall),
-                                               u_guess=known.flow.u_slip, jacobian=known.jacobian)
+            try:
+                flow, jacobian = inverse.continued(material, h, nubar, (known.flow.theta_deg, known.flow.nu_wall),
+                                                   u_guess=known.flow.u_slip, jacobian=known.jacobian)
+            except NoSteadyFlow:   # Newton from a distant neighbour can fail: the guess table's start instead
+                flow, jacobian = inverse.solve(material, h, nubar), None
         local = None
         if not scan:
             start = min((p for p in points if not p.at_edge), key=lambda p: abs(p.nubar - nubar), default=None)

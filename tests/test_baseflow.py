@@ -103,3 +103,10 @@ def test_compiled_shots_agree_with_dense_shots():
             assert fast.z_cut == pytest.approx(dense.z_cut, rel=1e-5), u
         else:
             assert fast.residual == -math.inf, u
+
+
+def test_a_shot_whose_event_step_degenerates_is_classified():
+    """Met by the critical search at h 21 (a Newton trial far from the flow): the step that reaches packing
+    degenerates, which broke the dense interpolant of the redone step; the shot is classified instead."""
+    shot = baseflow._shoot(Material(e=0.6, phi=0.05), 0.3883357585687383, 0.40231257422790256, 0.4096, rtol=1e-6)
+    assert shot.kind == "under" and shot.residual == -math.inf   # T0 collapses in that step
