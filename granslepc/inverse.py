@@ -147,11 +147,11 @@ def continued(material: Material, h: float, nubar: float, guess, tol: float = 1e
 
 
 GUESS_GRID = Grid.spaced((8.0, 40.0), 17, (0.002, 0.58), 10)
-GUESS_FINE = (0.5, 16)      # second guess atlas over the rows holding flows: row spacing (deg), columns
+GUESS_FINE = (0.25, 32)     # second guess atlas over the rows holding flows: row spacing (deg), columns
 GUESS_REFINE = ((2.0, 2.5), (0.5, 1.3))   # local grids: half-widths in theta (deg) and factors in nu0(0)
 
 
-GUESS_TABLE_VERSION = 1   # part of the table's key: bump when GUESS_GRID, GUESS_FINE or the table layout change
+GUESS_TABLE_VERSION = 2   # part of the table's key: bump when GUESS_GRID, GUESS_FINE or the table layout change
 PACKAGE_TABLES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 
 
