@@ -49,11 +49,13 @@ def test_bad_scan_is_refused():
 
 
 def test_domain_at_a_thickness_starts_at_its_most_dilute_flow():
-    """Figure 2 / docs/inverse-map.md: at h 12.8 the flows reach nubar 0.003 (and above 0.3); at h 3 the most
-    dilute one has nubar ~0.01 (0.02 is at 17.8 deg, nu0(0) 0.079)."""
+    """Figure 2 / docs/inverse-map.md: at h 12.8 the flows reach nubar 0.003 (and above 0.3); at h 3 too
+    (a flow of h 3, nubar 0.0025 exists: 18.255 deg, nu0(0) 0.0114; the guess table's domain starts at its
+    resolution below that)."""
     assert critical.domain(Material(), 12.8, window=(0.0, 0.4)) == (pytest.approx(0.002, abs=0.0015), 0.4)
     lo, hi = critical.domain(Material(), 3.0, window=(0.0, 0.4))
-    assert 0.005 < lo < 0.02 and hi == 0.4
+    assert 0.001 < lo < 0.0025 and hi == 0.4
+    assert inverse.solve(Material(), 3.0, 0.0025).theta_deg == pytest.approx(18.255, abs=1e-3)
     assert critical.domain(Material(), 3.0, window=(0.05, 0.3)) == (0.05, 0.3)
 
 
