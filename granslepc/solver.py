@@ -25,7 +25,7 @@ from .errors import InputError
 
 DIRECT_SOLVERS = ("auto", "petsc", "mumps", "superlu_dist")
 # auto: PETSc's own sequential LU on one rank (reverse Cuthill-McKee ordering: the FD matrices are banded;
-# 2-3x faster than MUMPS there, run/bench/spectrum), MUMPS on several; petsc falls back to MUMPS on a zero pivot
+# 2-3x faster than MUMPS there, run/bench/spectrum), MUMPS on several; an auto LU that fails is redone by MUMPS
 log = logging.getLogger(__name__)
 MAX_ABS = 1e6   # eigenvalues beyond this modulus are the infinite ones of the singular B
 
