@@ -13,8 +13,9 @@ works in three steps:
 3. resolve: while a kept mode's eigenfunction is consistent between the two resolutions (correlation >=
    EIGENFUNCTION_MATCH) but its error is above sigma_tol max(|sigma|, sigma_floor), n grows by GROWTH, up to
    n_max (sigma_floor: a scale below which the error is absolute, e.g. near a stationary marginal mode).
-   The modes above target are solved first at the raised n (a probe); only where one of them moves by less
-   than CONVERGING times its error are the other kept modes solved there too, else the level stays.
+   The modes above target are solved first at the raised n (a probe): one the probe finds spurious is
+   dropped and the kept modes are chosen again; only where one of them moves by less than CONVERGING times
+   its error are the other kept modes solved at the raised n too, else the level stays.
 
 Kinds: physical (error within target), unresolved (consistent eigenfunction, error above target at n_max),
 spurious (the two resolutions disagree), continuum (on the segment, or a motionless density perturbation).
