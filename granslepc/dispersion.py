@@ -1,8 +1,10 @@
 """Dispersion relations sigma(k) of one base flow and its most dangerous mode (paper section 5.1, figure 5).
 
 Along the wavenumbers the rightmost isolated modes are followed by continuation: each k refines the previous
-k's modes, extrapolated linearly in k (spectrum.compute with ``near``); the first k, and any k where the
-continuation keeps fewer than `nev` modes, is scouted afresh. The most dangerous mode is the maximum over k of
+k's modes, extrapolated linearly in k (spectrum.compute with ``near``), together with the scout's candidates
+right of them (``rescout``: a branch that overtakes the continued ones, e.g. a short-wave branch crossing a
+long-wave one, is caught at the first grid k where it leads); the first k, and any k where the continuation
+keeps fewer than `nev` modes, is scouted afresh. The most dangerous mode is the maximum over k of
 Re sigma of the rightmost mode, located by a bounded 1-D optimisation in log k between the neighbours of the
 best grid point, to K_RTOL relative in k (not read off the grid).
 """
@@ -85,12 +87,12 @@ def _extrapolate(history, k):
 
 
 def modes_at(flow: BaseFlow, k: float, problem: Problem, nev: int, near=None, min_kept: int | None = None,
-             **solve) -> list:
-    """The nev rightmost isolated modes at k: refined from `near` where given and at least min_kept (default
-    nev) of them survive, scouted otherwise."""
+             rescout: bool = False, **solve) -> list:
+    """The nev rightmost isolated modes at k: refined from `near` where given (with the scout's candidates right
+    of them where rescout) and at least min_kept (default nev) of them survive, scouted otherwise."""
     p = problem.at(flow, k)
     if near:
-        result = spectrum.compute(p, nev=len(near), near=near, **solve)
+        result = spectrum.compute(p, nev=len(near), near=near, rescout=rescout, **solve)
         kept = _distinct(result.modes)
         if len(kept) >= min(min_kept or nev, len(near)):
             return kept[:nev]
@@ -135,7 +137,7 @@ def compute(flow: BaseFlow, ks, nev: int = 2, problem: Problem = Problem(), near
             k = ks[i]
             targets = list(near[i]) if near is not None and len(near[i]) else (
                 _extrapolate(trail, k) if trail else None)
-            found[i] = modes_at(flow, k, problem, nev, near=targets, min_kept=min_kept, **solve)
+            found[i] = modes_at(flow, k, problem, nev, near=targets, min_kept=min_kept, rescout=True, **solve)
             trail.append((k, found[i]))
     history = [(k, found[i]) for i, k in enumerate(ks)]
     rows = [_rows(modes, nev) for _, modes in history]

@@ -47,6 +47,7 @@ SCOUT_EXTRA = 6           # candidates beyond 2 nev
 CONVERGING = 0.5          # a mode whose error falls by less than this factor per step is not followed further
 SPARE = 2                 # modes followed through the resolutions beyond nev (one may turn out spurious)
 SAME = 1e-7               # two refined eigenvalues closer than SAME |sigma| are one mode
+RESCOUT_SAME = 0.05       # a scout candidate closer than this (relative) to a near point is that point's mode
 BAND_TOL = 1e-6           # |Im sigma| and distance to the segment (relative to max(1, |sigma_c|)) of the continuum
 ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its error is not isolated from it
 LOCATED = 0.1             # ... where that error is below LOCATED |sigma| (else the mode is just spurious)
@@ -147,9 +148,12 @@ def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOU
     eigenvectors) that are off the continuum segment and not motionless (sigma = 0), one of each conjugate
     pair (Im >= 0). On the stable side (Re < 0) a candidate must also be reproduced at n / GROWTH to better than
     its distance to the segment: the crowd's images wander at this resolution, isolated modes do not.
-    Everything right of 0 is a candidate. Spurious candidates are sorted out by the refinement."""
+    Everything right of 0 is a candidate. Spurious candidates are sorted out by the refinement. Transverse
+    problems are scouted in the real formulation (the same eigenvalues; real QZ is about 4x cheaper)."""
     values = []
     fold = setup.problem.mirror_symmetric     # the conjugate pairs: one of each
+    if fold and not setup.problem.real:
+        setup = dataclasses.replace(setup, problem=dataclasses.replace(setup.problem, real=True))
     for size in (n, _coarse(n)):
         _, A, B, _ = setup.matrices(size, "fd", order)
         values.append(np.array([complex(s.real, abs(s.imag) if fold else s.imag)
@@ -259,10 +263,13 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0)
 def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str = "fd", order: int = 8,
             z_max: float | None = None, z_h: float | None = None, sigma_tol: float = SIGMA_TOL,
             sigma_floor: float = 0.0, n_max: int | None = None, near=None, target: complex | None = None,
-            scalar: str | None = None, comm=None, direct_solver: str = "auto", scout_n: int = SCOUT_N) -> Spectrum:
+            scalar: str | None = None, comm=None, direct_solver: str = "auto", scout_n: int = SCOUT_N,
+            rescout: bool = False) -> Spectrum:
     """The `nev` rightmost isolated modes (see the module docstring), whatever the sign of Re sigma.
 
-    near: points to refine instead of the scout's candidates (continuation); target: one point, the `nev`
+    near: points to refine instead of the scout's candidates (continuation); rescout: with near, the scout's
+    candidates right of every near point are refined too (a branch that overtakes the continued ones, e.g.
+    along a dispersion relation, is not missed); target: one point, the `nev`
     eigenvalues nearest it (no scout); n: first resolution, raised by GROWTH up to n_max (default
     max(N_MAX, n)) until every kept mode's error is below sigma_tol max(|sigma|, sigma_floor).
     """
@@ -283,6 +290,11 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
         targets, per_target, source = [complex(target)], nev, "target"
     elif near is not None:
         targets, per_target, source = [complex(s) for s in np.atleast_1d(near)], 1, "near"
+        if rescout:
+            right = max(t.real for t in targets)
+            targets += [c for c in scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n)
+                        if c.real > right and not _known(c, targets, RESCOUT_SAME)]
+            source = "near+scout"
     else:
         targets, per_target, source = scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n), 1, "scout"
     rejected = []

@@ -28,6 +28,25 @@ def test_continuation_equals_independent_scouted_solves(relation, is_real):
             assert abs(got - want.sigma) <= 1e-8 * abs(want.sigma), (k, got, want.sigma)
 
 
+CROSSING = (20.7199836523855, 0.09265323109577184)   # h 9, nubar 0.2
+
+
+@pytest.mark.slow
+@pytest.mark.scalar
+def test_continuation_catches_a_branch_that_overtakes(is_real):
+    """At h 9, nubar 0.2 the rightmost mode at k 0.04 (a stable long-wave one) is overtaken along k by the
+    unstable branch: continued from k 0.04 upwards, each k still gives the rightmost mode a fresh scout finds."""
+    base = flow(*CROSSING)
+    ks = np.geomspace(0.04, 0.5, 8)
+    solve = {"n": 300, "sigma_tol": 1e-6}
+    relation = dispersion.compute(base, ks, nev=1, problem=dispersion.Problem(real=is_real), optimise=False,
+                                  **solve)
+    for i, k in enumerate(ks):
+        fresh = spectrum.compute(StabilityProblem(base, k, real=is_real), nev=1, **solve).modes[0]
+        assert abs(relation.sigma[i, 0] - fresh.sigma) <= 1e-6 * abs(fresh.sigma), (k, relation.sigma[i, 0], fresh.sigma)
+    assert relation.sigma[0, 0].real < 0 < relation.sigma[:, 0].real.max()
+
+
 @pytest.mark.slow
 def test_most_dangerous_mode_is_the_maximum_over_k(relation, is_real):
     best = relation.most_dangerous
