@@ -17,7 +17,7 @@ import os
 import signal
 import sys
 
-from . import __version__, petsc_env, results, validate
+from . import __version__, petsc_env, results, threads, validate
 from .errors import InputError
 
 PETSC_PREFIXES = ("-eps_", "-st_", "-pc_", "-ksp_", "-mat_", "-log", "-options_", "-malloc", "-info", "-bv_", "-ds_",
@@ -200,6 +200,9 @@ def build_parser():
     p.add_argument("--version", action="version", version=f"granslepc {__version__}")
     p.add_argument("--scalar", choices=petsc_env.SCALARS, help="PETSc build: real (default) or complex")
     p.add_argument("--debug", action="store_true", help="print the traceback of an internal error (exit code 1)")
+    p.add_argument("--threads", type=int,
+                   help="BLAS threads per process (default: OPENBLAS_NUM_THREADS / OMP_NUM_THREADS where set, else 1: "
+                        "these problems are too small for a threaded BLAS, and MPI runs one process per core)")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--quiet", action="store_true", help="warnings only (no progress lines)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -287,7 +290,8 @@ def cmd_info(a, petsc_argv):
             "slepc": ".".join(map(str, SLEPc.Sys.getVersion())), "petsc4py": petsc4py.__version__,
             "slepc4py": slepc4py.__version__, "mpi4py": mpi4py.__version__, "h5py": h5py.__version__,
             "numpy": numpy.__version__, "scalar_type": numpy.dtype(PETSc.ScalarType).name,
-            "direct_solvers": solvers, "PETSC_DIR": os.environ.get("PETSC_DIR")}
+            "direct_solvers": solvers, "PETSC_DIR": os.environ.get("PETSC_DIR"),
+            "threads": ", ".join(f"{lib} {n}" for lib, n in threads.current().items()) or "not limited (no threadpoolctl)"}
     if _rank() == 0:
         for key, value in info.items():
             print(f"{key:15s} {value}")
@@ -695,6 +699,7 @@ def _run(a, petsc_argv) -> int:
     from .eigenmode import ModeNotFound
     try:
         validate.arguments(a)
+        threads.for_cli(a.threads, os.environ)
         code = COMMANDS[a.command](a, petsc_argv)
         _unused_petsc_options()
         return code

@@ -54,6 +54,7 @@ RANGES = {
     "profile_theta": (0.0, 90.0, False, False, False, "inclination in degrees"),
     "n_profiles": (1, 50, True, True, True, "profiles"),
     "max_memory": (0.01, 1e6, True, True, False, "memory limit in GiB"),
+    "threads": (1, 1024, True, True, True, "BLAS threads per process"),
 }
 # dest of a pair: the range of each member, and whether MIN < MAX is required
 WINDOW = (0.0, PACKING, True, True, False, "mean density")

@@ -3,8 +3,10 @@ import os
 
 import pytest
 
-from granslepc import baseflow, petsc_env
+from granslepc import baseflow, petsc_env, threads
 from granslepc.model import Material
+
+threads.limit(1)   # as the CLI does (granslepc.threads): one BLAS thread per process, MPI ranks included
 
 # (theta, nu0(0)) of the paper's points, from the (h, nubar) inversion (tests/test_baseflow.py checks them)
 POINT_B = (21.27094330197979, 0.06148000864613681)        # h 12.8, nubar 0.13

@@ -6,6 +6,7 @@ import sys
 import pytest
 
 from conftest import POINT_B, assert_conventions
+from granslepc import threads
 
 GRANSLEPC = [sys.executable, "-m", "granslepc"]
 
@@ -23,6 +24,21 @@ def test_version_and_info(tmp_path):
     for key in ("petsc", "slepc", "petsc4py", "mpi4py", "h5py", "scalar_type", "direct_solvers"):
         assert key in r.stdout
     assert "mumps" in r.stdout
+
+
+def test_blas_threads_default_one_and_option(tmp_path):
+    """One BLAS thread per process unless --threads or the environment says otherwise (granslepc.threads); a
+    bad count is refused."""
+    pytest.importorskip("threadpoolctl")
+    bare = {k: v for k, v in os.environ.items() if k not in threads.ENVIRONMENT}
+    for args, env, want in (([], bare, "1"), (["--threads", "2"], bare, "2"),
+                            ([], {**bare, "OPENBLAS_NUM_THREADS": "2"}, "2")):
+        r = subprocess.run(GRANSLEPC + args + ["info"], cwd=tmp_path, capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        line = next(line for line in r.stdout.splitlines() if line.startswith("threads"))
+        assert line.split()[2].rstrip(",") == want, line   # numpy's BLAS, the first library loaded
+    r = run(["--threads", "0", "info"], tmp_path)
+    assert r.returncode == 2 and "--threads must be an integer in [1, 1024]" in r.stderr
 
 
 def test_baseflow_json(tmp_path):

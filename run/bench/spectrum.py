@@ -10,9 +10,11 @@ import resource
 import sys
 import time
 
-from granslepc import baseflow, petsc_env, solver, spectrum
+from granslepc import baseflow, petsc_env, solver, spectrum, threads
 from granslepc.model import Material
 from granslepc.operator import StabilityProblem
+
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
 
 PETSc, SLEPc = petsc_env.import_petsc()
 REAL = PETSc.ScalarType().dtype.kind != "c"

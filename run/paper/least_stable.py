@@ -7,9 +7,11 @@ import json
 import sys
 import time
 
-from granslepc import baseflow, petsc_env, spectrum
+from granslepc import baseflow, petsc_env, spectrum, threads
 from granslepc.model import Material
 from granslepc.operator import StabilityProblem
+
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
 
 POINTS = {  # name: (theta, nu0(0), wavenumbers), from the inverse map (docs/inverse-map.md, tests/conftest.py)
     "stationary case h 8, nubar 0.23": (20.477163411318703, 0.10839567821185052, (0.2, 0.4, 0.6)),

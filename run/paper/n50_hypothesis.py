@@ -22,9 +22,11 @@ import time
 
 import numpy as np
 
-from granslepc import baseflow, results, sampled_derivatives as sd, spectrum
+from granslepc import baseflow, results, sampled_derivatives as sd, spectrum, threads
 from granslepc.model import Material
 from granslepc.operator import StabilityProblem
+
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
 
 log = logging.getLogger("n50_hypothesis")
 

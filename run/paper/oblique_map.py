@@ -11,9 +11,11 @@ import time
 
 import numpy as np
 
-from granslepc import inverse, oblique, petsc_env
+from granslepc import inverse, oblique, petsc_env, threads
 from granslepc.dispersion import Problem
 from granslepc.model import Material
+
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
 
 
 def main(name, h, nubar, e, phi, kxs=None):
