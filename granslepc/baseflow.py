@@ -318,9 +318,14 @@ def _polished(dense_shoot, u: float, u_rtol: float, max_iter: int = 6) -> tuple:
     return best[1], best[2]
 
 
+GUESS_STEP = 1e-3   # first relative step of a scan outwards from a slip-velocity guess (then 4x longer each)
+
+
 def _bracket(shoot, u_guess, u_stop=None):
     """(lo, hi): the last 'under'/'dense' and first 'over' shot of a geometric scan of U_SLIP_RANGE (from its
-    bottom, or outwards from u_guess; a scan from the bottom goes no higher than u_stop); None where no shot
+    bottom, or outwards from u_guess in steps growing from GUESS_STEP: a neighbour's slip velocity is usually
+    that close, and the bracket's width sets most of the root finder's shots; a scan from the bottom goes no
+    higher than u_stop); None where no shot
     of that kind was met. An upward scan stops at an 'under' shot whose density has not decayed by Z_LIMIT:
     larger slip velocities only thicken the layer."""
     low, high = U_SLIP_RANGE
@@ -328,7 +333,7 @@ def _bracket(shoot, u_guess, u_stop=None):
     if u_guess is None or not low < u_guess < high:
         u, step = low, 4.0
     else:
-        u, step = u_guess, 1.25
+        u, step = u_guess, 1.0 + GUESS_STEP
     first = shoot(u)
     down = first.kind == "over" and u > low
     lo, hi = (None, (u, first)) if first.kind == "over" else ((u, first), None)
@@ -341,7 +346,7 @@ def _bracket(shoot, u_guess, u_stop=None):
             hi = (u, shot)
         else:
             lo = (u, shot)
-        step = min(step * 2.0, 4.0)
+        step = min(step ** 4, 4.0)
     return lo, hi
 
 

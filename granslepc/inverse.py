@@ -3,6 +3,8 @@
 A damped quasi-Newton iteration on r(theta, log nu0(0)) = (log h - log h*, nubar - nubar*): a
 finite-difference Jacobian updated by Broyden's rank-one formula (recomputed when a step fails), and step
 halving whenever a trial point has no steady flow or does not reduce |r|. Converged when |h - h*| <= tol h* and |nubar - nubar*| <= tol nubar*.
+The iteration tracks log u0(0) beside r, with its own Broyden row: each trial flow's shooting starts from the
+slip velocity predicted for it (the bracket's width sets most of a base flow's cost).
 """
 from __future__ import annotations
 
@@ -31,74 +33,81 @@ def check_target(h: float, nubar: float, material: Material) -> None:
         raise InputError(f"nubar must be in (0, nu_m = {material.nu_m}), got {nubar!r}")
 
 
-def _residual(flow: BaseFlow, h: float, nubar: float) -> np.ndarray:
-    return np.array([math.log(flow.h / h), flow.nubar - nubar])
+def _state(flow: BaseFlow) -> np.ndarray:
+    """(log h, nubar, log u0(0)): the residual's quantities and the slip velocity that Newton tracks."""
+    return np.array([math.log(flow.h), flow.nubar, math.log(flow.u_slip)])
 
 
-def _flow(material, x, u_guess=None, rtol=baseflow.RTOL):
+def _misfit(state: np.ndarray, target: np.ndarray) -> float:
+    return float(np.linalg.norm(state[:2] - target))
+
+
+def _flow(material, x, u_guess=None):
     theta, log_nu = x
     nu_wall = math.exp(log_nu)
     if not (0.0 < theta < 90.0 and nu_wall < material.nu_m):
         raise NoSteadyFlow("outside the control-parameter range")
-    return baseflow.solve(material, float(theta), nu_wall, u_guess=u_guess, rtol=rtol)
+    return baseflow.solve(material, float(theta), nu_wall, u_guess=u_guess)
 
 
-# (ODE rtol, tolerance on (h, nubar), finite-difference steps in (theta, log nu0(0))): a cheap approach, then
-# the polish at the base flow's default accuracy
-STAGES = ((1e-7, 1e-5, (1e-3, 1e-3)), (baseflow.RTOL, None, (1e-4, 1e-5)))
+# finite-difference steps in (theta, log nu0(0)) of the Jacobian (where a step fails, or none is known)
+STEPS = (1e-4, 1e-5)
 
 
-def _jacobian(material, h, nubar, x, flow, r, steps, rtol):
-    """Finite-difference Jacobian of the residual at x (one-sided, backwards where forwards has no flow)."""
-    J = np.empty((2, 2))
+def _jacobian(material, x, flow, state):
+    """Finite-difference Jacobian d(log h, nubar, log u0(0))/d(theta, log nu0(0)) at x (one-sided, backwards
+    where forwards has no flow)."""
+    J = np.empty((3, 2))
     for j in range(2):
         dx = np.zeros(2)
-        dx[j] = steps[j]
+        dx[j] = STEPS[j]
         try:
-            J[:, j] = (_residual(_flow(material, x + dx, flow.u_slip, rtol), h, nubar) - r) / steps[j]
+            J[:, j] = (_state(_flow(material, x + dx, flow.u_slip)) - state) / STEPS[j]
         except NoSteadyFlow:
-            J[:, j] = (r - _residual(_flow(material, x - dx, flow.u_slip, rtol), h, nubar)) / steps[j]
+            J[:, j] = (state - _state(_flow(material, x - dx, flow.u_slip))) / STEPS[j]
     return J
 
 
-def _line_search(material, h, nubar, x, flow, r, step, rtol, lam_min):
-    """(lam, trial flow, its residual) for the first lam = 1, 1/2, ... >= lam_min that reduces |r|, or None."""
+def _line_search(material, target, x, state, J, step, lam_min):
+    """(lam, trial flow, its state) for the first lam = 1, 1/2, ... >= lam_min that reduces the misfit, or
+    None; each trial shoots from the slip velocity that J predicts for it."""
     lam = 1.0
     while lam >= lam_min:
         try:
-            trial = _flow(material, x + lam * step, flow.u_slip, rtol)
-            r_trial = _residual(trial, h, nubar)
-            if np.linalg.norm(r_trial) < np.linalg.norm(r):
-                return lam, trial, r_trial
+            trial = _flow(material, x + lam * step, math.exp(state[2] + J[2] @ (lam * step)))
+            state_trial = _state(trial)
+            if _misfit(state_trial, target) < _misfit(state, target):
+                return lam, trial, state_trial
         except NoSteadyFlow:
             pass
         lam /= 2
     return None
 
 
-def _newton(material, h, nubar, x, flow, tol, rtol, steps, max_iter, J=None):
-    """Damped quasi-Newton from x (whose flow is given): a finite-difference Jacobian, then Broyden updates,
-    recomputed by differences when a step fails. Returns (x, flow, converged, J)."""
-    r = _residual(flow, h, nubar)
+def _newton(material, h, nubar, x, flow, tol, max_iter, J=None):
+    """Damped quasi-Newton from x (whose flow is given): a finite-difference Jacobian (unless J is given),
+    then Broyden updates, recomputed by differences when a step fails. Returns (x, flow, converged, J)."""
+    target = np.array([math.log(h), nubar])
+    state = _state(flow)
     fresh = J is None
     for _ in range(max_iter):
         if abs(flow.h - h) <= tol * h and abs(flow.nubar - nubar) <= tol * nubar:
             return x, flow, True, J
         if J is None:
-            J, fresh = _jacobian(material, h, nubar, x, flow, r, steps, rtol), True
-        step = -np.linalg.solve(J, r)
+            J, fresh = _jacobian(material, x, flow, state), True
+        step = -np.linalg.solve(J[:2], state[:2] - target)
         step *= min(1.0, 2.0 / max(abs(step[0]), 1e-300), 0.5 / max(abs(step[1]), 1e-300))  # trust region
         # a Broyden step that needs more than three halvings is not worth following: difference again
-        found = _line_search(material, h, nubar, x, flow, r, step, rtol, 1e-3 if fresh else 0.125)
+        found = _line_search(material, target, x, state, J, step, 1e-3 if fresh else 0.125)
         if found is None:
             if fresh:
                 return x, flow, False, J
             J = None
             continue
-        lam, flow, r_new = found
+        lam, flow, state_new = found
         dx = lam * step
-        J = J + np.outer(r_new - r - J @ dx, dx) / (dx @ dx)   # Broyden's update
-        x, r, fresh = x + dx, r_new, False
+        J = J + np.outer(state_new - state - J @ dx, dx) / (dx @ dx)   # Broyden's update
+        x, state, fresh = x + dx, state_new, False
     return x, flow, False, J
 
 
@@ -112,33 +121,27 @@ def solve(material: Material, h: float, nubar: float, tol: float = 1e-8, guess=N
         raise InputError(f"tol must be in [1e-12, 1e-2], got {tol!r}")
     if guess is not None:
         return continued(material, h, nubar, guess, tol, max_iter)[0]
-    theta, nu_wall, jacobian = _locate(guess_table(material), h, nubar)
+    theta, nu_wall, u_slip, jacobian = _locate(guess_table(material), h, nubar)
     try:
-        return continued(material, h, nubar, (theta, nu_wall), tol, max_iter, jacobian=jacobian)[0]
+        return continued(material, h, nubar, (theta, nu_wall), tol, max_iter, u_slip, jacobian)[0]
     except NoSteadyFlow:
         return continued(material, h, nubar, refined_guess(material, h, nubar), tol, max_iter)[0]
 
 
 def continued(material: Material, h: float, nubar: float, guess, tol: float = 1e-8, max_iter: int = 40,
               u_guess: float | None = None, jacobian=None) -> tuple:
-    """(flow, Jacobian) from a guess (theta, nu_wall), a slip velocity and the Jacobian of the residual in
-    (theta, log nu_wall) of a neighbouring solution (continuation along a line of the (h, nubar) plane: no
-    finite-difference Jacobian, and few shots per flow)."""
+    """(flow, Jacobian) from a guess (theta, nu_wall), a slip velocity and the Jacobian
+    d(log h, nubar, log u0(0))/d(theta, log nu_wall) (3 x 2) of a neighbouring solution (continuation along a
+    line of the (h, nubar) plane: no finite-difference Jacobian, and few shots per flow)."""
     theta0, nu0 = guess
     x = np.array([theta0, math.log(nu0)])
     try:
-        flow = _flow(material, x, u_guess, rtol=STAGES[0][0])
+        flow = _flow(material, x, u_guess)
     except NoSteadyFlow as exc:
         raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
-    J = None if jacobian is None else np.array(jacobian, dtype=float)
-    for rtol, stage_tol, steps in STAGES:
-        if rtol != STAGES[0][0]:
-            flow = _flow(material, x, flow.u_slip, rtol)
-        x, flow, converged, J = _newton(material, h, nubar, x, flow, max(tol, stage_tol or tol), rtol, steps,
-                                        max_iter, J)
-        if not converged:
-            break
-    else:
+    J = None if jacobian is None else np.array(jacobian, dtype=float).reshape(3, 2)
+    x, flow, converged, J = _newton(material, h, nubar, x, flow, tol, max_iter, J)
+    if converged:
         return flow, J
     raise NoSteadyFlow(f"no steady flow found with h = {h}, nubar = {nubar} (Newton stopped at theta = "
                        f"{x[0]:.6g} deg, nu_wall = {math.exp(x[1]):.6g}: h = {flow.h:.6g}, nubar = {flow.nubar:.6g}); "
@@ -151,13 +154,14 @@ GUESS_FINE = (0.25, 32)     # second guess atlas over the rows holding flows: ro
 GUESS_REFINE = ((2.0, 2.5), (0.5, 1.3))   # local grids: half-widths in theta (deg) and factors in nu0(0)
 
 
-GUESS_TABLE_VERSION = 2   # part of the table's key: bump when GUESS_GRID, GUESS_FINE or the table layout change
+GUESS_TABLE_VERSION = 3   # part of the table's key: bump when GUESS_GRID, GUESS_FINE or the table layout change
+GUESS_QUANTITIES = ("h", "nubar", "u_slip")
 PACKAGE_TABLES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class GuessTable:
-    """Where the steady flows of a material lie: status, h and nubar over a (theta, nu0(0)) grid."""
+    """Where the steady flows of a material lie: status, h, nubar and u0(0) over a (theta, nu0(0)) grid."""
 
     material: Material
     grid: Grid
@@ -188,8 +192,7 @@ def _atlas_table(material: Material) -> GuessTable:
         fine = Grid.spaced((lo, hi), int(round((hi - lo) / step)) + 1,
                            (GUESS_GRID.nu_wall[0], GUESS_GRID.nu_wall[-1]), n_nu)
         result = atlas.compute(material, fine, h_max=math.inf, rtol=1e-6, roots=False)
-    return GuessTable(material, result.grid, result.status,
-                      {"h": result.table["h"], "nubar": result.table["nubar"]})
+    return GuessTable(material, result.grid, result.status, {q: result.table[q] for q in GUESS_QUANTITIES})
 
 
 @functools.lru_cache(maxsize=8)
@@ -201,7 +204,7 @@ def guess_table(material: Material) -> GuessTable:
         if os.path.exists(path):
             with np.load(path) as data:
                 grid = Grid(tuple(data["theta_deg"]), tuple(data["nu_wall"]))
-                return GuessTable(material, grid, data["status"], {"h": data["h"], "nubar": data["nubar"]})
+                return GuessTable(material, grid, data["status"], {q: data[q] for q in GUESS_QUANTITIES})
     log.info("building the guess table of %s (once; cached for later runs)", material)
     table = _atlas_table(material)
     write_guess_table(table, _table_files(material)[1])
@@ -211,32 +214,33 @@ def guess_table(material: Material) -> GuessTable:
 def write_guess_table(table: GuessTable, path: str) -> None:
     buffer = io.BytesIO()
     np.savez(buffer, theta_deg=np.asarray(table.grid.theta_deg), nu_wall=np.asarray(table.grid.nu_wall),
-             status=table.status, h=table.table["h"], nubar=table.table["nubar"])
+             status=table.status, **{q: table.table[q] for q in GUESS_QUANTITIES})
     codegen.write_cached(path, buffer.getvalue(), "guess table")
 
 
 def refined_guess(material: Material, h: float, nubar: float) -> tuple:
     """(theta, nu_wall) for the inverse map: located on the guess table, then on two local 5 x 5 atlases around
     that point (GUESS_REFINE), each by interpolation over the triangle holding the target."""
-    theta, nu, _ = _locate(guess_table(material), h, nubar)
+    theta, nu, _, _ = _locate(guess_table(material), h, nubar)
     for half_width, factor in GUESS_REFINE:
         grid = Grid.spaced((max(theta - half_width, 0.5), min(theta + half_width, 89.5)), 5,
                            (nu / factor, min(nu * factor, 0.999 * material.nu_m)), 5)
-        theta, nu, _ = _locate(atlas.compute(material, grid, h_max=math.inf, rtol=1e-6, roots=False), h, nubar)
+        theta, nu, _, _ = _locate(atlas.compute(material, grid, h_max=math.inf, rtol=1e-6, roots=False), h, nubar)
     return theta, nu
 
 
 def _locate(table, h: float, nubar: float) -> tuple:
-    """(theta, nu0(0), J): linear interpolation of (theta, log nu0(0)) over the atlas triangle (half a grid
-    cell, all three corners flows) whose image in (log h, nubar) holds the target, with J the triangle's
-    Jacobian d(log h, nubar)/d(theta, log nu0(0)) (Newton's first one); else the atlas flow nearest to it and
-    J None."""
+    """(theta, nu0(0), u0(0), J): linear interpolation of (theta, log nu0(0), log u0(0)) over the atlas triangle
+    (half a grid cell, all three corners flows) whose image in (log h, nubar) holds the target, with J the
+    triangle's Jacobian d(log h, nubar, log u0(0))/d(theta, log nu0(0)) (Newton's first one); else the atlas
+    flow nearest to it and J None."""
     material = table.material
     ok = table.status == 0
     if not ok.any():
         raise NoSteadyFlow(f"no steady flow on the atlas grid for e = {material.e}, phi = {material.phi}")
     X = np.log(table.table["h"])
     Y = table.table["nubar"]
+    U = np.log(table.table["u_slip"])
     T, N = np.meshgrid(table.grid.theta_deg, np.log(table.grid.nu_wall), indexing="ij")
     target = np.array([math.log(h), nubar])
     for i in range(ok.shape[0] - 1):
@@ -252,10 +256,11 @@ def _locate(table, h: float, nubar: float) -> tuple:
                 if w1 >= 0 and w2 >= 0 and w1 + w2 <= 1:
                     w = np.array([1 - w1 - w2, w1, w2])
                     Q = np.array([[T[p] for p in tri], [N[p] for p in tri]])
-                    J = M @ np.linalg.inv(Q[:, 1:] - Q[:, :1])
-                    return float(w @ Q[0]), float(math.exp(w @ Q[1])), J
+                    u = np.array([U[p] for p in tri])
+                    J = np.vstack([M, u[1:] - u[0]]) @ np.linalg.inv(Q[:, 1:] - Q[:, :1])
+                    return float(w @ Q[0]), float(math.exp(w @ Q[1])), float(math.exp(w @ u)), J
     scale = np.array([np.nanstd(X[ok]), np.nanstd(Y[ok])])
     d = np.where(ok, np.hypot((X - target[0]) / scale[0], (Y - target[1]) / scale[1]), np.inf)
     i, j = np.unravel_index(np.argmin(d), d.shape)
-    return float(T[i, j]), float(math.exp(N[i, j])), None
+    return float(T[i, j]), float(math.exp(N[i, j])), float(math.exp(U[i, j])), None
 

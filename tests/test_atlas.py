@@ -159,7 +159,7 @@ def test_guess_table_of_another_material_is_cached(tmp_path, monkeypatch):
     def small_table(m):
         calls.append(m)
         a = atlas.compute(m, grid, roots=False)
-        return inverse.GuessTable(m, grid, a.status, {"h": a.table["h"], "nubar": a.table["nubar"]})
+        return inverse.GuessTable(m, grid, a.status, {q: a.table[q] for q in inverse.GUESS_QUANTITIES})
     monkeypatch.setattr(inverse, "_atlas_table", small_table)
     for _ in range(2):
         inverse.guess_table.cache_clear()
