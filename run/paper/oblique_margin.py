@@ -4,8 +4,9 @@ Usage: .venv/bin/python run/paper/oblique_margin.py H NUBAR_STABLE NUBAR_UNSTABL
 Along the thickness H (e 0.6, phi 0.05), with G_t(nubar) = max_k Re sigma of the transverse modes and
 G_o(nubar) = max over (kx, k) (oblique.compute: the map kx 0-0.08 (5) x k K_MIN-0.5 (8, log-spaced; K_MIN
 0.04 by default), then Nelder-Mead; FD order 8, n 300, sigma_tol 1e-6), each zero is located by Brent's
-method in nubar to 2e-4 from a bracket [NUBAR_STABLE, NUBAR_UNSTABLE] of the transverse margin; where G_o is still positive at
-NUBAR_STABLE the bracket is widened towards the stable side in steps of 0.01.
+method in nubar to 2e-4 from a bracket (NUBAR_STABLE, NUBAR_UNSTABLE) of the transverse margin, in either order
+(the dilute-side margin has NUBAR_STABLE below, the dense-side one above); where G is still positive at
+NUBAR_STABLE the bracket is widened away from NUBAR_UNSTABLE in steps of 0.01.
 """
 import json
 import logging
@@ -16,9 +17,11 @@ import time
 import numpy as np
 from scipy.optimize import brentq
 
-from granslepc import inverse, oblique, petsc_env
+from granslepc import inverse, oblique, petsc_env, threads
 from granslepc.dispersion import Problem
 from granslepc.model import Material
+
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
 
 KXS = np.linspace(0.0, 0.08, 5)
 K_MAX, NK = 0.5, 8
@@ -48,13 +51,13 @@ def main(h, stable, unstable, out="oblique-margin.json", k_min=0.04):
     margins = {}
     for which in ("transverse", "oblique"):
         g = lambda nubar: growth(nubar)[which]["re"]
-        a = lo
-        while g(a) > 0 and a > 0.02:
-            a = round(a - 0.01, 6)
+        a, step = lo, math.copysign(0.01, lo - hi)
+        while g(a) > 0 and 0.02 < a + step < 0.5:
+            a = round(a + step, 6)
         if g(a) > 0 or g(hi) < 0:
             margins[which] = None
             continue
-        root = brentq(g, a, hi, xtol=XTOL)
+        root = brentq(g, min(a, hi), max(a, hi), xtol=XTOL)
         margins[which] = {"nubar": root, **growth(root)[which]}
     result = {"h": h, "margins": margins, "evaluated": sorted(evaluated.values(), key=lambda e: e["nubar"]),
               "map": {"kx": KXS.tolist(), "k": ks.tolist()}, "xtol": XTOL}
