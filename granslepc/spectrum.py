@@ -143,29 +143,37 @@ def in_continuum(sigma: complex, curve, error: float = 0.0) -> bool:
     return distance_to_continuum(sigma, curve) <= max(tol, ISOLATION * error)
 
 
-def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER) -> list[complex]:
-    """Candidate eigenvalues: the `count` rightmost eigenvalues of a dense FD discretization (QZ at n, no
-    eigenvectors) that are off the continuum segment and not motionless (sigma = 0), one of each conjugate
-    pair (Im >= 0). On the stable side (Re < 0) a candidate must also be reproduced at n / GROWTH to better than
-    its distance to the segment: the crowd's images wander at this resolution, isolated modes do not.
-    Everything right of 0 is a candidate. Spurious candidates are sorted out by the refinement. Transverse
-    problems are scouted in the real formulation (the same eigenvalues; real QZ is about 4x cheaper)."""
-    values = []
+def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER,
+          right_of: float = -math.inf) -> list[complex]:
+    """Candidate eigenvalues: the `count` rightmost eigenvalues (with Re > right_of) of a dense FD
+    discretization (QZ at n, no eigenvectors) that are off the continuum segment and not motionless (sigma = 0),
+    one of each conjugate pair (Im >= 0). On the stable side (Re < 0) a candidate must also be reproduced at
+    n / GROWTH (computed only then) to better than its distance to the segment: the crowd's images wander at
+    this resolution, isolated modes do not. Everything right of 0 is a candidate. Spurious candidates are
+    sorted out by the refinement. Transverse problems are scouted in the real formulation (the same
+    eigenvalues; real QZ is about 4x cheaper)."""
     fold = setup.problem.mirror_symmetric     # the conjugate pairs: one of each
     if fold and not setup.problem.real:
         setup = dataclasses.replace(setup, problem=dataclasses.replace(setup.problem, real=True))
-    for size in (n, _coarse(n)):
+
+    def eigenvalues(size):
         _, A, B, _ = setup.matrices(size, "fd", order)
-        values.append(np.array([complex(s.real, abs(s.imag) if fold else s.imag)
-                                for s in solver.solve_dense(A, B, vectors=False).values if abs(s) > 1e-8]))
+        return np.array([complex(s.real, abs(s.imag) if fold else s.imag)
+                         for s in solver.solve_dense(A, B, vectors=False).values if abs(s) > 1e-8])
+
+    coarse = None
     candidates = []
-    for s in sorted(values[0], key=lambda s: -s.real):
+    for s in sorted(eigenvalues(n), key=lambda s: -s.real):
+        if s.real <= right_of or len(candidates) == count:
+            break
         if in_continuum(s, segment) or _known(s, candidates, 1e-6):
             continue
-        if s.real < 0 and np.min(np.abs(values[1] - s)) > distance_to_continuum(s, segment):
-            continue
+        if s.real < 0:
+            coarse = eigenvalues(_coarse(n)) if coarse is None else coarse
+            if np.min(np.abs(coarse - s)) > distance_to_continuum(s, segment):
+                continue
         candidates.append(s)
-    return candidates[:count]
+    return candidates
 
 
 def _known(sigma: complex, values, tol: float = SAME) -> bool:
@@ -292,8 +300,8 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str =
         targets, per_target, source = [complex(s) for s in np.atleast_1d(near)], 1, "near"
         if rescout:
             right = max(t.real for t in targets)
-            targets += [c for c in scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n)
-                        if c.real > right and not _known(c, targets, RESCOUT_SAME)]
+            targets += [c for c in scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n, right_of=right)
+                        if not _known(c, targets, RESCOUT_SAME)]
             source = "near+scout"
     else:
         targets, per_target, source = scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n), 1, "scout"
