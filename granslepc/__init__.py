@@ -24,13 +24,15 @@ def flow(theta: float | None = None, nu_wall: float | None = None, h: float | No
     errors.InputError (a ValueError) for parameters out of range."""
     from .baseflow import solve
     from .errors import InputError
-    from .inverse import solve as invert
+    from .inverse import slip_guess, solve as invert
     from .model import Material
     by_angle, by_shape = (theta, nu_wall) != (None, None), (h, nubar) != (None, None)
     if by_angle == by_shape or None in ((theta, nu_wall) if by_angle else (h, nubar)):
         raise InputError("give either theta and nu_wall, or h and nubar")
     material = Material(**material)
-    return solve(material, theta, nu_wall) if by_angle else invert(material, h, nubar)
+    if by_angle:
+        return solve(material, theta, nu_wall, u_guess=slip_guess(material, theta, nu_wall))
+    return invert(material, h, nubar)
 
 
 def eigenmodes(flow, k: float, nev: int = 4, **options):

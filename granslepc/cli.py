@@ -272,7 +272,7 @@ def _baseflow(a, material):
     if by_angle == by_shape or (by_angle and None in (a.theta, a.nu_wall)) or (by_shape and None in (a.h, a.nubar)):
         raise InputError("give either --theta and --nu-wall, or --h and --nubar")
     if by_angle:
-        return baseflow.solve(material, a.theta, a.nu_wall)
+        return baseflow.solve(material, a.theta, a.nu_wall, u_guess=inverse.slip_guess(material, a.theta, a.nu_wall))
     return sweep.on_root(lambda: inverse.solve(material, a.h, a.nubar, tol=a.tol, guess=a.guess), sweep.world())
 
 

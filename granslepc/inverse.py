@@ -200,15 +200,48 @@ def guess_table(material: Material) -> GuessTable:
     """The guess table of `material`: shipped in the package for the paper's materials, else cached under the
     user's cache directory (codegen.cache_dir), else computed (minutes: two atlases) and cached. A table only gives
     Newton's starting point; the flow found is the material's own, whatever version computed the table."""
+    table = stored_table(material)
+    if table is not None:
+        return table
+    log.info("building the guess table of %s (once; cached for later runs)", material)
+    table = _atlas_table(material)
+    write_guess_table(table, _table_files(material)[1])
+    return table
+
+
+def stored_table(material: Material) -> GuessTable | None:
+    """The guess table of `material` where one is shipped or cached, else None (nothing is computed)."""
     for path in _table_files(material):
         if os.path.exists(path):
             with np.load(path) as data:
                 grid = Grid(tuple(data["theta_deg"]), tuple(data["nu_wall"]))
                 return GuessTable(material, grid, data["status"], {q: data[q] for q in GUESS_QUANTITIES})
-    log.info("building the guess table of %s (once; cached for later runs)", material)
-    table = _atlas_table(material)
-    write_guess_table(table, _table_files(material)[1])
-    return table
+    return None
+
+
+def slip_guess(material: Material, theta_deg: float, nu_wall: float) -> float | None:
+    """u0(0) of the flow at (theta, nu_wall) interpolated over the stored guess table (log u0(0) linear in theta
+    and log nu0(0) over the half cell holding the point, where its three corners are flows: the domain's edge
+    cuts cells), for baseflow.solve's u_guess: the shooting then brackets from there (about 12 shots instead of
+    30). None where no table is stored or a corner has no flow."""
+    table = stored_table(material)
+    if table is None:
+        return None
+    theta, log_nu = np.asarray(table.grid.theta_deg), np.log(table.grid.nu_wall)
+    i, j = np.searchsorted(theta, theta_deg) - 1, np.searchsorted(log_nu, math.log(nu_wall)) - 1
+    if not (0 <= i < theta.size - 1 and 0 <= j < log_nu.size - 1):
+        return None
+    a = (theta_deg - theta[i]) / (theta[i + 1] - theta[i])
+    b = (math.log(nu_wall) - log_nu[j]) / (log_nu[j + 1] - log_nu[j])
+    if a + b > 1:   # the upper half cell, seen from its corner (i + 1, j + 1)
+        a, b, corner, across = 1 - a, 1 - b, (i + 1, j + 1), (-1, -1)
+    else:
+        corner, across = (i, j), (1, 1)
+    points = [corner, (corner[0] + across[0], corner[1]), (corner[0], corner[1] + across[1])]
+    if not all(table.status[p] == 0 for p in points):
+        return None
+    u0, u1, u2 = (math.log(table.table["u_slip"][p]) for p in points)
+    return float(math.exp(u0 + a * (u1 - u0) + b * (u2 - u0)))
 
 
 def write_guess_table(table: GuessTable, path: str) -> None:

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from granslepc import atlas, inverse
+from granslepc import atlas, baseflow, inverse
 from granslepc.model import Material
 
 NU_WALLS = (0.002, 0.55, 9)   # log-spaced wall densities: the top of the range is reached by dilute flows
@@ -167,3 +167,37 @@ def test_guess_table_of_another_material_is_cached(tmp_path, monkeypatch):
     inverse.guess_table.cache_clear()
     assert len(calls) == 1 and len(list(tmp_path.glob("guess-*.npz"))) == 1
     assert table.grid == grid and (table.status == 0).any()
+
+
+@pytest.mark.parametrize("theta, nu_wall", [(21.27094330197979, 0.06148000864613681),   # B (a half cell)
+                                            (20.477163411318703, 0.10839567821185052), (15.0, 0.4)])
+def test_direct_flow_shot_from_the_table_slip_guess_is_the_same_flow(theta, nu_wall):
+    """A direct flow shot from the guess table's slip velocity (what the CLI and granslepc.flow do) is the flow
+    found from the bottom of the slip-velocity range, with fewer shots."""
+    material = Material()
+    guess = inverse.slip_guess(material, theta, nu_wall)
+    assert guess is not None and guess == pytest.approx(baseflow.solve(material, theta, nu_wall).u_slip, rel=0.05)
+    shots = []
+    original = baseflow._shoot
+
+    def counted(*args, **kwargs):
+        shots.append(args[3])
+        return original(*args, **kwargs)
+    fresh, guessed = [], []
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(baseflow, "_shoot", counted)
+        for u_guess, out in ((None, fresh), (guess, guessed)):
+            shots.clear()
+            out.append((baseflow.solve(material, theta, nu_wall, u_guess=u_guess), len(shots)))
+    (a, n_fresh), (b, n_guessed) = fresh[0], guessed[0]
+    for name in ("u_slip", "h", "nubar"):
+        assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-11)
+    assert n_guessed < n_fresh
+
+
+def test_no_slip_guess_without_a_stored_table(monkeypatch):
+    """A material without a shipped or cached table: no guess, and no table is computed for it."""
+    monkeypatch.setattr(inverse, "_atlas_table", lambda m: pytest.fail("a guess table was computed"))
+    monkeypatch.setenv("GRANSLEPC_CACHE_DIR", "/nonexistent-granslepc-cache")
+    assert inverse.slip_guess(Material(e=0.7), 20.0, 0.1) is None
+    assert inverse.slip_guess(Material(), 89.0, 0.1) is None   # outside the table
