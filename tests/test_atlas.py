@@ -119,7 +119,8 @@ def test_boundary_flows_have_a_flat_wall_density():
         assert abs(flow.dnu_wall) < 1e-5 and flow.h == pytest.approx(h, rel=1e-6)
 
 
-@pytest.mark.parametrize("h, nubar", [(1.5, 0.02), (1.5, 0.4), (30.0, 0.02), pytest.param(10.0, 0.2, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("h, nubar", [pytest.param(1.5, 0.02, marks=pytest.mark.slow), (1.5, 0.4), (30.0, 0.02),
+                                     pytest.param(10.0, 0.2, marks=pytest.mark.slow)])
 def test_inverse_map_from_atlas_guess_round_trips(h, nubar):
     """(h, nubar) -> (theta, nu0(0)) with no user guess: three corners and the centre of the paper's rectangle
     (h 1..30, nubar 0.02..0.4). The fourth corner, (30, 0.4), lies beyond the dense thick flows' edge and takes

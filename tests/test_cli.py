@@ -27,13 +27,12 @@ def test_version_and_info(tmp_path):
 
 
 def test_blas_threads_default_one_and_option(tmp_path):
-    """One BLAS thread per process unless --threads or the environment says otherwise (granslepc.threads); a
-    bad count is refused."""
+    """One BLAS thread per process unless --threads says otherwise (granslepc.threads; the environment's
+    setting: test_threads); a bad count is refused."""
     pytest.importorskip("threadpoolctl")
     bare = {k: v for k, v in os.environ.items() if k not in threads.ENVIRONMENT}
-    for args, env, want in (([], bare, "1"), (["--threads", "2"], bare, "2"),
-                            ([], {**bare, "OPENBLAS_NUM_THREADS": "2"}, "2")):
-        r = subprocess.run(GRANSLEPC + args + ["info"], cwd=tmp_path, capture_output=True, text=True, env=env)
+    for args, want in (([], "1"), (["--threads", "2"], "2")):
+        r = subprocess.run(GRANSLEPC + args + ["info"], cwd=tmp_path, capture_output=True, text=True, env=bare)
         assert r.returncode == 0, r.stderr
         line = next(line for line in r.stdout.splitlines() if line.startswith("threads"))
         assert line.split()[2].rstrip(",") == want, line   # numpy's BLAS, the first library loaded
