@@ -325,9 +325,8 @@ def _bracket(shoot, u_guess, u_stop=None):
     """(lo, hi): the last 'under'/'dense' and first 'over' shot of a geometric scan of U_SLIP_RANGE (from its
     bottom, or outwards from u_guess in steps growing from GUESS_STEP: a neighbour's slip velocity is usually
     that close, and the bracket's width sets most of the root finder's shots; a scan from the bottom goes no
-    higher than u_stop); None where no shot
-    of that kind was met. An upward scan stops at an 'under' shot whose density has not decayed by Z_LIMIT:
-    larger slip velocities only thicken the layer."""
+    higher than u_stop); None where no shot of that kind was met. An upward scan stops at an 'under' shot
+    whose density has not decayed by Z_LIMIT: larger slip velocities only thicken the layer."""
     low, high = U_SLIP_RANGE
     high = min(high, u_stop or high)
     if u_guess is None or not low < u_guess < high:
