@@ -211,3 +211,76 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
         verdict = "unstable" if scan[0].growth > 0 else "stable"
     points.sort(key=lambda p: p.nubar)
     return Critical(h, points, marginal, verdict, (lo, hi), skipped, jumps)
+
+
+FOLLOW_STEP = 0.02                     # relative step in nubar of the secant's second point
+FOLLOW_ITERATIONS = 12
+
+
+def follow(material: Material, start: dict, hs, problem: Problem = Problem(), nev: int = 2, **solve) -> list:
+    """The marginal curve from one marginal point along the thicknesses hs (in order), by continuation (the
+    paper's figure 4 without a full search per h): start = {h, nubar, k_c} (e.g. a record of
+    along_thickness(...).marginal with its h). At each h the marginal nubar is found by the secant method on
+    G(nubar) = max_k Re sigma from the nubar extrapolated along the curve, each G a local k-maximisation
+    within K_WINDOW of the last k_c continued from the last modes, each flow continued from the last one.
+    Returns one record per h followed ({h, nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind,
+    evaluations}); where the continuation is lost (no steady flow, the k maximum on its window's bounds, no
+    convergence: e.g. where two margins meet) the last record is {h, lost: reason} and the curve stops there.
+    Limit: it follows the one branch of the margin it starts on, and a mode that overtakes the followed one
+    between two h is not seen (along_thickness scans for that)."""
+    solve = {"sigma_floor": SIGMA_FLOOR, **solve}
+    flow = inverse.solve(material, start["h"], start["nubar"])
+    last = {"flow": flow, "jacobian": None, "k": float(start["k_c"]),
+            "modes": dispersion.modes_at(flow, float(start["k_c"]), problem, nev, **solve)}
+    curve, records = [(float(start["h"]), float(start["nubar"]))], []
+    for h in hs:
+        h = float(h)
+        evaluations = []
+
+        def growth(nubar):
+            f, J = inverse.continued(material, h, nubar, (last["flow"].theta_deg, last["flow"].nu_wall),
+                                     u_guess=last["flow"].u_slip, jacobian=last["jacobian"])
+            local = _local(f, (last["k"], last["modes"]), problem, nev, solve, K_SCAN_TOL)
+            if local is None:
+                raise _Lost(f"the maximum over k left the window around k = {last['k']:.4g}")
+            k, sigma, kind, modes = local
+            evaluations.append({"nubar": nubar, "flow": f, "jacobian": J, "k": k, "sigma": sigma, "modes": modes})
+            log.info("h = %g, nubar = %.6f: max_k Re sigma = %.6g at k = %.5g (following the margin)", h, nubar,
+                     sigma.real, k)
+            return sigma.real
+
+        (h1, n1), (h0, n0) = curve[-1], curve[-2] if len(curve) > 1 else curve[-1]
+        x0 = n1 + (n1 - n0) * (h - h1) / (h1 - h0) if h1 != h0 else n1
+        try:
+            x1 = x0 * (1 + FOLLOW_STEP)
+            g0, g1 = growth(x0), growth(x1)
+            for _ in range(FOLLOW_ITERATIONS):
+                if g1 == g0:
+                    raise _Lost("the growth rate does not change with nubar")
+                x0, x1 = x1, x1 - g1 * (x1 - x0) / (g1 - g0)
+                if not 0.0 < x1 < material.nu_m:
+                    raise _Lost(f"the secant left the density range (nubar {x1:.4g})")
+                g0, g1 = g1, growth(x1)
+                if abs(x1 - x0) <= NUBAR_TOL:
+                    break
+            else:
+                raise _Lost(f"no convergence in {FOLLOW_ITERATIONS} secant steps")
+        except (NoSteadyFlow, _Lost) as exc:
+            records.append({"h": h, "lost": str(exc)})
+            log.warning("h = %g: the marginal curve is lost (%s)", h, exc)
+            break
+        best = evaluations[-1]
+        polished = _local(best["flow"], (best["k"], best["modes"]), problem, nev, solve, dispersion.K_RTOL)
+        if polished is not None:
+            best["k"], best["sigma"], _, best["modes"] = polished
+        last = best
+        curve.append((h, x1))
+        records.append({"h": h, "nubar": x1, "theta_deg": best["flow"].theta_deg, "nu_wall": best["flow"].nu_wall,
+                        "k_c": best["k"], "lambda_c": 2 * math.pi / best["k"], "sigma_im": abs(best["sigma"].imag),
+                        "kind": "stationary" if abs(best["sigma"].imag) < STATIONARY else "propagating",
+                        "evaluations": len(evaluations)})
+    return records
+
+
+class _Lost(RuntimeError):
+    """The continuation of the marginal curve cannot go on."""

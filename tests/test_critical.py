@@ -43,6 +43,27 @@ def test_growth_rate_changes_sign_across_the_reported_root(thickness_12_8, is_re
     assert abs(m["nubar"] - (m["nubar"] - 2e-3 + 4e-3 * -signs[0] / (signs[1] - signs[0]))) < 2e-4
 
 
+@pytest.mark.slow
+def test_followed_marginal_curve_meets_the_search_and_an_independent_check(thickness_12_8, is_real):
+    """critical.follow from the search's margin at h 12.8: back at h 12.8 it finds the same nubar, and at h 13.5
+    its nubar is where independently computed dispersion relations change sign."""
+    m = thickness_12_8.marginal[0]
+    problem = dispersion.Problem(real=is_real)
+    records = critical.follow(Material(), {"h": 12.8, **m}, [12.8, 13.5], problem, nev=1, **SOLVE)
+    assert [r["h"] for r in records] == [12.8, 13.5] and not any("lost" in r for r in records)
+    assert records[0]["nubar"] == pytest.approx(m["nubar"], abs=2 * critical.NUBAR_TOL)
+    assert records[0]["k_c"] == pytest.approx(m["k_c"], rel=1e-3)
+    r = records[1]
+    assert r["nubar"] < m["nubar"] and r["kind"] == "propagating"   # thicker flows go unstable at lower density
+    signs = []
+    for nubar in (r["nubar"] - 2e-3, r["nubar"] + 2e-3):
+        flow = inverse.solve(Material(), 13.5, nubar)
+        d = dispersion.compute(flow, [0.8 * r["k_c"], r["k_c"], 1.25 * r["k_c"]], nev=1, problem=problem, **SOLVE)
+        signs.append(d.most_dangerous["re"])
+    assert signs[0] < 0 < signs[1], signs
+    assert abs(r["nubar"] - (r["nubar"] - 2e-3 + 4e-3 * -signs[0] / (signs[1] - signs[0]))) < 2e-4
+
+
 def test_bad_scan_is_refused():
     with pytest.raises(ValueError, match="n_scan must be an integer >= 2"):
         critical.along_thickness(Material(), 12.8, n_scan=1)
