@@ -6,9 +6,9 @@ G(nubar) = max_k Re sigma of the rightmost isolated mode (dispersion.most_danger
 window), and every sign change of G is refined by Brent's method in nubar to NUBAR_TOL. Each evaluation is
 continued from the nearest one already done: the inverse map from its (theta, nu0(0)), slip velocity and
 Jacobian. Scanned flows get their whole dispersion relation over K_H_GRID / h (scouted afresh, so that a
-mode born between two flows is not missed); the root finder's flows get a bounded
-search in log k within K_WINDOW of the nearest unstable point's k (the whole relation where that search ends on
-its bounds).
+mode born between two flows is not missed); the root finder's flows get bounded searches in log k within
+K_WINDOW of the k of the nearest point on either side (the larger maximum counts; the whole relation where
+both searches end on their bounds).
 """
 from __future__ import annotations
 
@@ -129,6 +129,20 @@ def _local(flow, start, problem, nev, solve, xatol):
     return math.exp(log_k), modes[0].sigma, modes[0].kind, modes
 
 
+def _starts(points, nubar) -> list:
+    """The points whose most dangerous k starts the local k-maximisations at nubar: the nearest one on either
+    side that is not at the end of the k range (one only where both hold the same k to K_WINDOW / 4: across
+    a root the maximum over k can lie on a different branch on each side, e.g. at h 9 near nubar 0.27 a
+    short-wave stable branch at k 0.38 above and the unstable one at k 0.24 below)."""
+    inner = [p for p in points if not p.at_edge]
+    below = max((p for p in inner if p.nubar <= nubar), key=lambda p: p.nubar, default=None)
+    above = min((p for p in inner if p.nubar > nubar), key=lambda p: p.nubar, default=None)
+    starts = sorted((p for p in (below, above) if p is not None), key=lambda p: abs(p.nubar - nubar))
+    if len(starts) == 2 and abs(math.log(starts[0].k / starts[1].k)) <= K_WINDOW / 4:
+        starts = starts[:1]
+    return starts
+
+
 def along_thickness(material: Material, h: float, problem: Problem = Problem(), nev: int = 2,
                     n_scan: int = N_SCAN, window=NUBAR_WINDOW, **solve) -> Critical:
     """Every marginal point of the steady flows of thickness h (module docstring); solve: keyword arguments
@@ -159,8 +173,8 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
                 flow, jacobian = inverse.solve(material, h, nubar), None
         local = None
         if not scan:
-            start = min((p for p in points if not p.at_edge), key=lambda p: abs(p.nubar - nubar), default=None)
-            local = _local(flow, (start.k, start.modes), problem, nev, solve, K_SCAN_TOL) if start else None
+            found = [_local(flow, (p.k, p.modes), problem, nev, solve, K_SCAN_TOL) for p in _starts(points, nubar)]
+            local = max((r for r in found if r is not None), key=lambda r: r[1].real, default=None)
         if local is not None:
             k, sigma, kind, modes = local
             point = Point(nubar, flow, jacobian, k, sigma, kind, False, modes)
@@ -214,72 +228,96 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
 
 
 FOLLOW_STEP = 0.02                     # relative step in nubar of the secant's second point
+FOLLOW_MAX_STEP = 0.01                 # largest secant step in nubar (a flat G sends the secant far)
 FOLLOW_ITERATIONS = 12
+FOLLOW_HALVINGS = 3                    # halvings of a step in h that failed
 
 
 def follow(material: Material, start: dict, hs, problem: Problem = Problem(), nev: int = 2, **solve) -> list:
     """The marginal curve from one marginal point along the thicknesses hs (in order), by continuation (the
     paper's figure 4 without a full search per h): start = {h, nubar, k_c} (e.g. a record of
     along_thickness(...).marginal with its h). At each h the marginal nubar is found by the secant method on
-    G(nubar) = max_k Re sigma from the nubar extrapolated along the curve, each G a local k-maximisation
-    within K_WINDOW of the last k_c continued from the last modes, each flow continued from the last one.
-    Returns one record per h followed ({h, nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind,
-    evaluations}); where the continuation is lost (no steady flow, the k maximum on its window's bounds, no
-    convergence: e.g. where two margins meet) the last record is {h, lost: reason} and the curve stops there.
-    Limit: it follows the one branch of the margin it starts on, and a mode that overtakes the followed one
-    between two h is not seen (along_thickness scans for that)."""
+    G(nubar) = max_k Re sigma from the nubar extrapolated along the curve (steps of at most FOLLOW_MAX_STEP),
+    each G a local k-maximisation within K_WINDOW of the last k_c continued from the last modes, each flow
+    continued from the last one; where that fails the step in h is halved (up to FOLLOW_HALVINGS times).
+    Returns one record per h reached ({h, nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind,
+    evaluations}, halving points included); where the continuation is lost (no steady flow, the k maximum
+    beyond its windows, no convergence: e.g. where two margins meet) the last record is {h, lost: reason} and
+    the curve stops there. Limit: it follows the one branch of the margin it starts on, and a mode that
+    overtakes the followed one between two h is not seen (along_thickness scans for that)."""
     solve = {"sigma_floor": SIGMA_FLOOR, **solve}
     flow = inverse.solve(material, start["h"], start["nubar"])
     last = {"flow": flow, "jacobian": None, "k": float(start["k_c"]),
             "modes": dispersion.modes_at(flow, float(start["k_c"]), problem, nev, **solve)}
     curve, records = [(float(start["h"]), float(start["nubar"]))], []
-    for h in hs:
-        h = float(h)
-        evaluations = []
-
-        def growth(nubar):
-            f, J = inverse.continued(material, h, nubar, (last["flow"].theta_deg, last["flow"].nu_wall),
-                                     u_guess=last["flow"].u_slip, jacobian=last["jacobian"])
-            local = _local(f, (last["k"], last["modes"]), problem, nev, solve, K_SCAN_TOL)
-            if local is None:
-                raise _Lost(f"the maximum over k left the window around k = {last['k']:.4g}")
-            k, sigma, kind, modes = local
-            evaluations.append({"nubar": nubar, "flow": f, "jacobian": J, "k": k, "sigma": sigma, "modes": modes})
-            log.info("h = %g, nubar = %.6f: max_k Re sigma = %.6g at k = %.5g (following the margin)", h, nubar,
-                     sigma.real, k)
-            return sigma.real
-
-        (h1, n1), (h0, n0) = curve[-1], curve[-2] if len(curve) > 1 else curve[-1]
-        x0 = n1 + (n1 - n0) * (h - h1) / (h1 - h0) if h1 != h0 else n1
+    pending = [float(h) for h in reversed(list(hs))]
+    halvings = 0
+    while pending:
+        h = pending[-1]
         try:
-            x1 = x0 * (1 + FOLLOW_STEP)
-            g0, g1 = growth(x0), growth(x1)
-            for _ in range(FOLLOW_ITERATIONS):
-                if g1 == g0:
-                    raise _Lost("the growth rate does not change with nubar")
-                x0, x1 = x1, x1 - g1 * (x1 - x0) / (g1 - g0)
-                if not 0.0 < x1 < material.nu_m:
-                    raise _Lost(f"the secant left the density range (nubar {x1:.4g})")
-                g0, g1 = g1, growth(x1)
-                if abs(x1 - x0) <= NUBAR_TOL:
-                    break
-            else:
-                raise _Lost(f"no convergence in {FOLLOW_ITERATIONS} secant steps")
+            best, nubar, evaluations = _margin_at(material, h, curve, last, problem, nev, solve)
         except (NoSteadyFlow, _Lost) as exc:
+            if halvings < FOLLOW_HALVINGS:
+                halvings += 1
+                pending.append(0.5 * (curve[-1][0] + h))
+                log.info("h = %g: %s; halving the step in h", h, exc)
+                continue
             records.append({"h": h, "lost": str(exc)})
             log.warning("h = %g: the marginal curve is lost (%s)", h, exc)
             break
-        best = evaluations[-1]
-        polished = _local(best["flow"], (best["k"], best["modes"]), problem, nev, solve, dispersion.K_RTOL)
-        if polished is not None:
-            best["k"], best["sigma"], _, best["modes"] = polished
+        pending.pop()
+        halvings = 0
         last = best
-        curve.append((h, x1))
-        records.append({"h": h, "nubar": x1, "theta_deg": best["flow"].theta_deg, "nu_wall": best["flow"].nu_wall,
+        curve.append((h, nubar))
+        records.append({"h": h, "nubar": nubar, "theta_deg": best["flow"].theta_deg, "nu_wall": best["flow"].nu_wall,
                         "k_c": best["k"], "lambda_c": 2 * math.pi / best["k"], "sigma_im": abs(best["sigma"].imag),
                         "kind": "stationary" if abs(best["sigma"].imag) < STATIONARY else "propagating",
-                        "evaluations": len(evaluations)})
+                        "evaluations": evaluations})
     return records
+
+
+def _margin_at(material, h, curve, last, problem, nev, solve):
+    """(its evaluation, marginal nubar, evaluations) at h by the secant method from the extrapolated curve."""
+    evaluations = []
+
+    def growth(nubar):
+        f, J = inverse.continued(material, h, nubar, (last["flow"].theta_deg, last["flow"].nu_wall),
+                                 u_guess=last["flow"].u_slip, jacobian=last["jacobian"])
+        local = _local(f, (last["k"], last["modes"]), problem, nev, solve, K_SCAN_TOL)
+        if local is None:   # the maximum moved beyond the window: windows centred on either bound
+            shifted = [_local(f, (last["k"] * math.exp(side * K_WINDOW), last["modes"]), problem, nev, solve,
+                              K_SCAN_TOL) for side in (-1, 1)]
+            local = max((r for r in shifted if r is not None), key=lambda r: r[1].real, default=None)
+        if local is None:
+            raise _Lost(f"the maximum over k left the window around k = {last['k']:.4g}")
+        k, sigma, kind, modes = local
+        evaluations.append({"flow": f, "jacobian": J, "k": k, "sigma": sigma, "modes": modes})
+        log.info("h = %g, nubar = %.6f: max_k Re sigma = %.6g at k = %.5g (following the margin)", h, nubar,
+                 sigma.real, k)
+        return sigma.real
+
+    (h1, n1), (h0, n0) = curve[-1], curve[-2] if len(curve) > 1 else curve[-1]
+    predicted = n1 + (n1 - n0) * (h - h1) / (h1 - h0) if h1 != h0 else n1
+    x0 = n1 + math.copysign(min(abs(predicted - n1), FOLLOW_MAX_STEP), predicted - n1)
+    x1 = x0 * (1 + FOLLOW_STEP)
+    g0, g1 = growth(x0), growth(x1)
+    for _ in range(FOLLOW_ITERATIONS):
+        if g1 == g0:
+            raise _Lost("the growth rate does not change with nubar")
+        step = -g1 * (x1 - x0) / (g1 - g0)
+        x0, x1 = x1, x1 + math.copysign(min(abs(step), FOLLOW_MAX_STEP), step)
+        if not 0.0 < x1 < material.nu_m:
+            raise _Lost(f"the secant left the density range (nubar {x1:.4g})")
+        g0, g1 = g1, growth(x1)
+        if abs(x1 - x0) <= NUBAR_TOL:
+            break
+    else:
+        raise _Lost(f"no convergence in {FOLLOW_ITERATIONS} secant steps")
+    best = evaluations[-1]
+    polished = _local(best["flow"], (best["k"], best["modes"]), problem, nev, solve, dispersion.K_RTOL)
+    if polished is not None:
+        best["k"], best["sigma"], _, best["modes"] = polished
+    return best, x1, len(evaluations)
 
 
 class _Lost(RuntimeError):

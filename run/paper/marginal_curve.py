@@ -3,7 +3,8 @@
 h until the continuation is lost (where two margins meet, near the nose of the unstable region). Timed; the
 records go to OUT.json.
 
-Usage: .venv/bin/python run/paper/marginal_curve.py OUT.json [H_START]
+Usage: .venv/bin/python run/paper/marginal_curve.py OUT.json [H_START [NUBAR K_C ...]]
+(NUBAR K_C pairs: known margins at H_START, e.g. from `granslepc critical --h H_START --json`: no search.)
 """
 import json
 import logging
@@ -20,27 +21,29 @@ DOWN = (8.5, 8.0, 7.5, 7.25, 7.0, 6.75, 6.5, 6.0, 5.0, 4.0, 3.0)
 SOLVE = {"sigma_tol": 1e-4}   # as run/paper/sweeps/figure4.toml
 
 
-def main(out, h_start=9.0):
+def main(out, h_start=9.0, *known):
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     material = Material(e=0.6, phi=0.05)
     start = time.time()
-    search = critical.along_thickness(material, h_start, **SOLVE)
+    if known:
+        margins = [{"nubar": nubar, "k_c": k_c} for nubar, k_c in zip(known[::2], known[1::2])]
+    else:
+        margins = critical.along_thickness(material, h_start, **SOLVE).marginal
     searched = time.time() - start
-    logging.info("search at h %g: %s in %.0f s", h_start, [round(m["nubar"], 5) for m in search.marginal], searched)
+    logging.info("margins at h %g: %s (%.0f s)", h_start, [round(m["nubar"], 5) for m in margins], searched)
     branches = []
-    for margin in search.marginal:
+    for margin in margins:
         for hs in ([h for h in UP if h > h_start], [h for h in DOWN if h < h_start]):
             t = time.time()
             records = critical.follow(material, {"h": h_start, **margin}, hs, **SOLVE)
             branches.append({"start": {"h": h_start, **margin}, "records": records, "seconds": time.time() - t})
             logging.info("branch from nubar %.5f towards h %g: %d thicknesses in %.0f s", margin["nubar"], hs[-1],
                          sum("lost" not in r for r in records), time.time() - t)
-    total = time.time() - start
-    with open(out, "w") as fh:
-        json.dump({"h_start": h_start, "search_seconds": searched, "total_seconds": total, "branches": branches,
-                   "solve": SOLVE}, fh, indent=1, default=float)
-    logging.info("marginal curve: %.0f s in all (search %.0f s)", total, searched)
+            with open(out, "w") as fh:   # after each branch: a long run keeps what it has
+                json.dump({"h_start": h_start, "search_seconds": searched, "total_seconds": time.time() - start,
+                           "branches": branches, "solve": SOLVE}, fh, indent=1, default=float)
+    logging.info("marginal curve: %.0f s in all (search %.0f s)", time.time() - start, searched)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], *map(float, sys.argv[2:3]))
+    main(sys.argv[1], *map(float, sys.argv[2:]))
