@@ -257,7 +257,7 @@ def follow(material: Material, start: dict, hs, problem: Problem = Problem(), ne
         try:
             best, nubar, evaluations = _margin_at(material, h, curve, last, problem, nev, solve)
         except (NoSteadyFlow, _Lost) as exc:
-            if halvings < FOLLOW_HALVINGS:
+            if halvings < FOLLOW_HALVINGS and abs(h - curve[-1][0]) > 1e-3 * h:
                 halvings += 1
                 pending.append(0.5 * (curve[-1][0] + h))
                 log.info("h = %g: %s; halving the step in h", h, exc)
