@@ -129,6 +129,12 @@ def _local(flow, start, problem, nev, solve, xatol):
     return math.exp(log_k), modes[0].sigma, modes[0].kind, modes
 
 
+def _margin_record(nubar, flow, k, sigma) -> dict:
+    return {"nubar": nubar, "theta_deg": flow.theta_deg, "nu_wall": flow.nu_wall, "k_c": k,
+            "lambda_c": 2 * math.pi / k, "sigma_im": abs(sigma.imag),
+            "kind": "stationary" if abs(sigma.imag) < STATIONARY else "propagating"}
+
+
 def _starts(points, nubar) -> list:
     """The points whose most dangerous k starts the local k-maximisations at nubar: the nearest one on either
     side that is not at the end of the k range (one only where both hold the same k to K_WINDOW / 4: across
@@ -211,9 +217,7 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
         polished = _local(p.flow, (p.k, p.modes), problem, nev, solve, dispersion.K_RTOL)
         if polished is not None:
             p.k, p.sigma, p.kind, p.modes = polished
-        marginal.append({"nubar": root, "theta_deg": p.flow.theta_deg, "nu_wall": p.flow.nu_wall, "k_c": p.k,
-                         "lambda_c": 2 * math.pi / p.k, "sigma_im": abs(p.sigma.imag),
-                         "kind": "stationary" if abs(p.sigma.imag) < STATIONARY else "propagating",
+        marginal.append({**_margin_record(root, p.flow, p.k, p.sigma),
                          "stable_side": "below" if b.growth > 0 else "above"})
     if marginal:
         verdict = "marginal"
@@ -269,9 +273,7 @@ def follow(material: Material, start: dict, hs, problem: Problem = Problem(), ne
         halvings = 0
         last = best
         curve.append((h, nubar))
-        records.append({"h": h, "nubar": nubar, "theta_deg": best["flow"].theta_deg, "nu_wall": best["flow"].nu_wall,
-                        "k_c": best["k"], "lambda_c": 2 * math.pi / best["k"], "sigma_im": abs(best["sigma"].imag),
-                        "kind": "stationary" if abs(best["sigma"].imag) < STATIONARY else "propagating",
+        records.append({"h": h, **_margin_record(nubar, best["flow"], best["k"], best["sigma"]),
                         "evaluations": evaluations})
     return records
 
