@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import logging
 
+from .errors import InputError
+
 log = logging.getLogger(__name__)
 
 
@@ -29,7 +31,6 @@ def limit(n: int) -> dict:
     """Set the BLAS and OpenMP libraries loaded in this process to n threads; {library: threads} as set
     (empty without threadpoolctl)."""
     if not (isinstance(n, int) and n >= 1):
-        from .errors import InputError
         raise InputError(f"threads must be an integer >= 1, got {n!r}")
     try:
         import threadpoolctl
