@@ -213,10 +213,16 @@ def stored_table(material: Material) -> GuessTable | None:
     """The guess table of `material` where one is shipped or cached, else None (nothing is computed)."""
     for path in _table_files(material):
         if os.path.exists(path):
-            with np.load(path) as data:
-                grid = Grid(tuple(data["theta_deg"]), tuple(data["nu_wall"]))
-                return GuessTable(material, grid, data["status"], {q: data[q] for q in GUESS_QUANTITIES})
+            return _read_table(material, path)
     return None
+
+
+@functools.lru_cache(maxsize=8)
+def _read_table(material: Material, path: str) -> GuessTable:
+    """A table file, read once per process (a file's name is its content's key: it is never rewritten)."""
+    with np.load(path) as data:
+        grid = Grid(tuple(data["theta_deg"]), tuple(data["nu_wall"]))
+        return GuessTable(material, grid, data["status"], {q: data[q] for q in GUESS_QUANTITIES})
 
 
 def slip_guess(material: Material, theta_deg: float, nu_wall: float) -> float | None:
