@@ -181,20 +181,61 @@ def most_dangerous(flow: BaseFlow, ks, history, problem: Problem, xatol: float =
     return _record(math.exp(log_k), modes[0], False), modes
 
 
+def _growth(flow: BaseFlow, known: dict, problem: Problem, nev: int, min_kept, solve):
+    """(growth, evaluated): growth(log k) = Re sigma of the rightmost mode at this flow (-inf where none
+    survives), each evaluation refining the modes of the nearest log k of `known` ({log k: modes}, e.g. of a
+    neighbouring flow) or of `evaluated` ({log k: modes} at this flow, which every evaluation joins), starting
+    at the resolution they ended at (dense flows need n ~ 1000: no climb through the levels each time)."""
+    evaluated = {}
+    first, n_max = solve.get("n", spectrum.N_START), solve.get("n_max") or spectrum.N_MAX
+
+    def growth(log_k):
+        if log_k not in evaluated:
+            seeds = {**known, **evaluated}
+            nearest = seeds[min(seeds, key=lambda x: abs(x - log_k))]
+            n = min(max([first] + [m.n for m in nearest]), max(n_max, first))
+            evaluated[log_k] = modes_at(flow, math.exp(log_k), problem, nev, near=[m.sigma for m in nearest] or None,
+                                        min_kept=min_kept, **{**solve, "n": n})
+        modes = evaluated[log_k]
+        return modes[0].sigma.real if modes else -math.inf
+    return growth, evaluated
+
+
 def maximise(flow: BaseFlow, bounds, known: dict, problem: Problem, nev: int, xatol: float,
              min_kept: int | None = None, **solve) -> tuple:
     """(log k, modes) of the maximum of Re sigma of the rightmost mode over log k in `bounds`, by bounded
-    Brent to xatol; each evaluation refines the modes of the nearest log k of `known` ({log k: modes}, which
-    every evaluation joins)."""
-    known = dict(known)
+    Brent to xatol; each evaluation refines the modes of the nearest log k already evaluated or of `known`
+    ({log k: modes}, e.g. a neighbouring flow's)."""
+    growth, evaluated = _growth(flow, known, problem, nev, min_kept, solve)
+    log_k = float(minimize_scalar(lambda x: -growth(x), bounds=bounds, method="bounded",
+                                  options={"xatol": xatol}).x)
+    growth(log_k)
+    return log_k, evaluated[log_k]
 
-    def minus_growth(log_k):
-        near = [m.sigma for m in known[min(known, key=lambda x: abs(x - log_k))]]
-        modes = modes_at(flow, math.exp(log_k), problem, nev, near=near or None, min_kept=min_kept, **solve)
-        known[log_k] = modes
-        return -modes[0].sigma.real if modes else math.inf
 
-    log_k = float(minimize_scalar(minus_growth, bounds=bounds, method="bounded", options={"xatol": xatol}).x)
-    if log_k not in known:
-        minus_growth(log_k)
-    return log_k, known[log_k]
+def climb(flow: BaseFlow, log_k: float, step: float, known: dict, problem: Problem, nev: int,
+          max_shifts: int = 8, min_kept: int | None = None, **solve) -> tuple | None:
+    """(log k, modes) of a local maximum of Re sigma of the rightmost mode near log_k, where a good guess is
+    known (continuation): Re sigma at log_k and log_k +- step; the triple shifted by `step` towards its larger
+    end until its middle is the largest (at most max_shifts times), then the vertex of the parabola through
+    it, evaluated (3-4 solves where the guess is within a step; the vertex is within O(step^2) of the
+    maximum). Evaluations are continued as in maximise. None where the shifts run out or no mode survives."""
+    growth, evaluated = _growth(flow, known, problem, nev, min_kept, solve)
+    x = np.array([log_k - step, log_k, log_k + step])
+    g = np.array([growth(v) for v in x])
+    for shifts in range(max_shifts + 1):
+        if not np.all(np.isfinite(g)):
+            return None
+        if g[1] >= g[0] and g[1] >= g[2]:
+            break
+        if shifts == max_shifts:
+            return None
+        side = 1 if g[2] > g[0] else -1
+        x = x + side * step
+        g = np.roll(g, -side)
+        g[1 + side] = growth(x[1 + side])
+    curvature = g[0] - 2 * g[1] + g[2]
+    vertex = float(x[1] + (0.5 * step * (g[0] - g[2]) / curvature if curvature < 0 else 0.0))
+    growth(vertex)
+    best = max(evaluated, key=growth)
+    return best, evaluated[best]

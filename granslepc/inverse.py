@@ -132,13 +132,19 @@ def continued(material: Material, h: float, nubar: float, guess, tol: float = 1e
               u_guess: float | None = None, jacobian=None) -> tuple:
     """(flow, Jacobian) from a guess (theta, nu_wall), a slip velocity and the Jacobian
     d(log h, nubar, log u0(0))/d(theta, log nu_wall) (3 x 2) of a neighbouring solution (continuation along a
-    line of the (h, nubar) plane: no finite-difference Jacobian, and few shots per flow)."""
-    theta0, nu0 = guess
-    x = np.array([theta0, math.log(nu0)])
-    try:
-        flow = _flow(material, x, u_guess)
-    except NoSteadyFlow as exc:
-        raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
+    line of the (h, nubar) plane: no finite-difference Jacobian, and few shots per flow). The guess may be that
+    neighbouring flow itself (a BaseFlow of `material`: it is not shot again, and u_guess is its own)."""
+    if isinstance(guess, BaseFlow):
+        if guess.material != material:
+            raise InputError(f"the guess flow is of another material ({guess.material}, not {material})")
+        flow, x = guess, np.array([guess.theta_deg, math.log(guess.nu_wall)])
+    else:
+        theta0, nu0 = guess
+        x = np.array([theta0, math.log(nu0)])
+        try:
+            flow = _flow(material, x, u_guess)
+        except NoSteadyFlow as exc:
+            raise NoSteadyFlow(f"the initial guess theta = {theta0}, nu_wall = {nu0} has no steady flow ({exc})")
     J = None if jacobian is None else np.array(jacobian, dtype=float).reshape(3, 2)
     x, flow, converged, J = _newton(material, h, nubar, x, flow, tol, max_iter, J)
     if converged:

@@ -39,6 +39,7 @@ from .operator import StabilityProblem, V
 
 GROWTH = 1.5              # resolution step, and n / n_coarse of the error estimate
 SIGMA_TOL = 1e-8          # default target on |sigma(n) - sigma(n / GROWTH)| / |sigma|
+N_START = 400             # default first resolution
 N_MAX = 3200              # default bound of the resolution
 EIGENFUNCTION_MATCH = 0.99
 MOTION_FRACTION = 1e-6
@@ -268,7 +269,7 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0)
     return out
 
 
-def compute(problem: StabilityProblem, nev: int = 4, n: int = 400, method: str = "fd", order: int = 8,
+def compute(problem: StabilityProblem, nev: int = 4, n: int = N_START, method: str = "fd", order: int = 8,
             z_max: float | None = None, z_h: float | None = None, sigma_tol: float = SIGMA_TOL,
             sigma_floor: float = 0.0, n_max: int | None = None, near=None, target: complex | None = None,
             scalar: str | None = None, comm=None, direct_solver: str = "auto", scout_n: int = SCOUT_N,

@@ -62,6 +62,22 @@ def test_most_dangerous_mode_is_the_maximum_over_k(relation, is_real):
 
 
 @pytest.mark.slow
+def test_climbing_reaches_the_maximum_brent_finds(relation, is_real):
+    """dispersion.climb (the marginal-curve follower's k-maximisation) from a start 0.3 off in log k: its
+    shifted triples and vertex land on the maximum that bounded Brent found, in k and in Re sigma."""
+    best = relation.most_dangerous
+    modes = [m for m in relation.best_modes]
+    for offset in (-0.3, 0.3):
+        log_k, found = dispersion.climb(flow(*POINT_B), math.log(best["k"]) + offset, 0.05,
+                                        {math.log(best["k"]): modes}, dispersion.Problem(real=is_real), 2)
+        assert math.exp(log_k) == pytest.approx(best["k"], rel=5e-3)
+        assert found[0].sigma.real == pytest.approx(best["re"], abs=1e-6)
+        assert found[0].sigma.real <= best["re"] + 1e-8   # Brent's maximum, k to K_RTOL, is the higher one
+    assert dispersion.climb(flow(*POINT_B), math.log(best["k"]) + 1.0, 0.05, {math.log(best["k"]): modes},
+                            dispersion.Problem(real=is_real), 2, max_shifts=3) is None   # shifts run out
+
+
+@pytest.mark.slow
 def test_gravity_destabilises_and_dissipation_matters(is_real):
     """Section 6.1: at point B increasing gravity in the linearised equations increases the growth rate,
     decreasing it stabilises; gamma = 0 changes the mode (not the base flow)."""
