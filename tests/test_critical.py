@@ -49,8 +49,9 @@ def test_followed_marginal_curve_meets_the_search_and_an_independent_check(thick
     its nubar is where independently computed dispersion relations change sign."""
     m = thickness_12_8.marginal[0]
     problem = dispersion.Problem(real=is_real)
-    records = critical.follow(Material(), {"h": 12.8, **m}, [12.8, 13.5], problem, nev=1, **SOLVE)
+    records = critical.follow(Material(), {"h": 12.8, **m}, [12.8, 13.5], problem, nev=1, check=True, **SOLVE)
     assert [r["h"] for r in records] == [12.8, 13.5] and not any("lost" in r for r in records)
+    assert [r["overtaken"] for r in records] == [None, None]   # no other mode unstable at these margins
     assert records[0]["nubar"] == pytest.approx(m["nubar"], abs=2 * critical.NUBAR_TOL)
     assert records[0]["k_c"] == pytest.approx(m["k_c"], rel=1e-3)
     r = records[1]
@@ -62,6 +63,17 @@ def test_followed_marginal_curve_meets_the_search_and_an_independent_check(thick
         signs.append(d.most_dangerous["re"])
     assert signs[0] < 0 < signs[1], signs
     assert abs(r["nubar"] - (r["nubar"] - 2e-3 + 4e-3 * -signs[0] / (signs[1] - signs[0]))) < 2e-4
+
+
+@pytest.mark.slow
+def test_a_longer_wave_is_unstable_at_the_followed_margin_of_h_30(is_real):
+    """At h 30 the margin that the follower continues from h 27.5 (nubar 0.02494, k_c 0.0131: G = 0 there)
+    is not the flow's margin: the check's scouted dispersion relation finds a longer wave unstable at that
+    flow (the follower itself, started at nubar 0.0248, climbs to a maximum at k 0.0086 with G = +0.0026)."""
+    flow = inverse.solve(Material(), 30.0, 0.02494)
+    found = critical._overtaken(flow, dispersion.Problem(real=is_real), {"sigma_floor": critical.SIGMA_FLOOR,
+                                                                         **SOLVE})
+    assert found is not None and found["k"] < 0.012 and found["re"] > 1e-3, found
 
 
 def test_bad_scan_is_refused():
