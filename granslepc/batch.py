@@ -64,6 +64,14 @@ def execute(job: Job, task: Task, comm) -> dict:
                           n=d.n.ravel().tolist(), most_dangerous=best)
             unresolved = dispersion.KIND_CODES["unresolved"]
             record["status"] = "not converged" if (d.kind == unresolved).any() else "done"
+        elif task.kind == "follow":
+            curve = critical.follow(job.material, task.params["start"], task.params["h"], job.problem,
+                                    nev=job.marginal_nev, check=job.marginal_check, comm=comm, **job.solver)
+            record["curve"] = curve
+            lost = [r["lost"] for r in curve if "lost" in r]
+            record["status"] = "done" if len(curve) > len(lost) else "not converged"
+            if lost:
+                record["message"] = f"lost at h = {curve[-1]['h']:g}: {lost[0]}"
         else:
             c = critical.along_thickness(job.material, task.params["h"], job.problem, nev=job.critical_nev,
                                          n_scan=job.n_scan, window=job.nubar_window, comm=comm, **job.solver)
@@ -130,7 +138,10 @@ def run(job: Job, output: str, comm=None, ranks_per_task: int = 1, resume: bool 
 
 def _expected_cost(task: Task) -> float:
     """A rough cost order, to hand out the longest tasks first (the job then ends with short ones): a
-    critical search costs tens of dispersion relations, and thicker flows cost more."""
+    critical search costs tens of dispersion relations, and thicker flows cost more; a followed branch costs
+    about two dispersion relations per thickness."""
+    if task.kind == "follow":
+        return 20.0 * len(task.params["h"]) * task.params["start"]["h"]
     return (100.0 if task.kind == "critical" else 1.0) * task.params.get("h", 10.0)
 
 

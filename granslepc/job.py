@@ -15,6 +15,11 @@ kx = [0.0, 0.05]      # optional: oblique modes (increasing from 0; complex PETS
 h = [6.0, 8.0, 12.8]
 nubar_window = [0.02, 0.4]
 n_scan = 8
+[marginal]            # optional: the marginal curve by continuation (critical.follow) from known margins
+start = [{h = 9.0, nubar = 0.1648, k_c = 0.253}]   # approximate margins (e.g. of `granslepc critical`)
+h = [8.0, 9.0, 10.0, 12.8, 16.0]                   # followed both ways from each start's h
+nev = 2
+check = true          # each margin's flow: is another mode (any k h in 0.2-8) unstable there? (+ ~1 relation)
 [solver]              # optional: spectrum.compute settings
 n = 400
 sigma_tol = 1e-8
@@ -22,9 +27,10 @@ sigma_tol = 1e-8
 gravity = 1.0
 dissipation = 1.0     # 0: the paper's gamma = 0
 ```
-A job needs [flows] with [modes], or [critical], or both. Every task is one flow of the grid (its dispersion
-relation over the k of [modes]; with kx, its map over (kx, k) and the most dangerous mode over both,
-granslepc.oblique) or one thickness of [critical].
+A job needs [flows] with [modes], [critical] or [marginal] (any of them together). Every task is one flow of
+the grid (its dispersion relation over the k of [modes]; with kx, its map over (kx, k) and the most dangerous
+mode over both, granslepc.oblique), one thickness of [critical], or one branch of [marginal]: a start converged
+at its h and followed up through the larger h of the list, or down through the smaller ones (until lost).
 """
 from __future__ import annotations
 
@@ -44,6 +50,7 @@ SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "bulk_viscosity", "pap
             "flows": {"h", "nubar", "theta", "nu_wall"},
             "modes": {"k", "nev", "kx"},
             "critical": {"h", "nubar_window", "n_scan", "nev"},
+            "marginal": {"start", "h", "nev", "check"},
             "solver": {"n", "method", "order", "sigma_tol", "n_max", "scout_n", "farfield"},
             "mechanism": {"gravity", "dissipation"}}
 MAX_TASKS = 100000
@@ -56,8 +63,9 @@ class JobError(InputError):
 @dataclasses.dataclass(frozen=True)
 class Task:
     index: int
-    kind: str           # "flow" or "critical"
-    params: dict        # flow: {"h", "nubar"} or {"theta", "nu_wall"} and its grid position "at"; critical: {"h"}
+    kind: str           # "flow", "critical" or "follow"
+    params: dict        # flow: {"h", "nubar"} or {"theta", "nu_wall"} and its grid position "at"; critical: {"h"};
+                        # follow: {"start": {h, nubar, k_c}, "direction": "up" | "down", "h": [...], "at"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,6 +82,10 @@ class Job:
     solver: dict
     problem: Problem
     kx: np.ndarray | None = None    # streamwise wavenumbers of the flow tasks (None: transverse modes only)
+    marginal_starts: tuple = ()     # [marginal] start: ({h, nubar, k_c}, ...)
+    marginal_h: tuple = ()          # [marginal] h
+    marginal_nev: int = 2
+    marginal_check: bool = False
 
     @property
     def tasks(self) -> list[Task]:
@@ -85,6 +97,14 @@ class Job:
                     out.append(Task(len(out), "flow", {a: float(x), b: float(y), "at": (i, j)}))
         for i, h in enumerate(self.critical_h):
             out.append(Task(len(out), "critical", {"h": float(h), "at": (i,)}))
+        for i, start in enumerate(self.marginal_starts):
+            up = [start["h"]] + [h for h in self.marginal_h if h > start["h"]]
+            down = [start["h"]] + [h for h in reversed(self.marginal_h) if h < start["h"]]   # both converge
+            # the start first (the same record: deterministic), which gives the down branch dG/dnubar
+            for j, (direction, hs) in enumerate((("up", up), ("down", down))):
+                if len(hs) > 1 or direction == "up":
+                    out.append(Task(len(out), "follow", {"start": dict(start), "direction": direction, "h": hs,
+                                                         "at": (i, j)}))
         return out
 
 
@@ -167,14 +187,42 @@ def parse(text: str) -> Job:
             raise JobError(f"[critical] h must lie in [1, 1000] grain diameters, got {h}")
     n_scan = _integer("critical", "n_scan", crit.get("n_scan", critical.N_SCAN), 2, 200)
     critical_nev = _integer("critical", "nev", crit.get("nev", 2), 1, 20)
-    if grid is None and not critical_h:
-        raise JobError("the job computes nothing: give [flows] with [modes], or [critical] with h")
+    starts, marginal_h, marginal_nev, marginal_check = _marginal(data.get("marginal"), material)
+    if grid is None and not critical_h and not starts:
+        raise JobError("the job computes nothing: give [flows] with [modes], [critical] with h, or [marginal]")
     solver, problem = _solver(data)
     job = Job(text, material, grid, k, nev, critical_h, (float(window[0]), float(window[1])), n_scan, critical_nev,
-              solver, problem, kx)
+              solver, problem, kx, starts, marginal_h, marginal_nev, marginal_check)
     if len(job.tasks) > MAX_TASKS:
         raise JobError(f"the job has {len(job.tasks)} tasks, more than {MAX_TASKS}: split it")
     return job
+
+
+def _marginal(section, material):
+    """([marginal] start as ({h, nubar, k_c}, ...), its h, nev, check); empty where there is no such section."""
+    if section is None:
+        return (), (), 2, False
+    if "start" not in section or "h" not in section:
+        raise JobError("[marginal] needs start (a list of {h, nubar, k_c}) and h (a list of thicknesses)")
+    starts = section["start"]
+    if not isinstance(starts, list) or not starts:
+        raise JobError(f"[marginal] start must be a non-empty list of {{h, nubar, k_c}} tables, got {starts!r}")
+    out = []
+    for i, start in enumerate(starts):
+        if not isinstance(start, dict) or set(start) != {"h", "nubar", "k_c"}:
+            raise JobError(f"[marginal] start[{i}] must be a table of exactly h, nubar and k_c, got {start!r}")
+        point = {key: _number("marginal", f"start[{i}].{key}", start[key]) for key in ("h", "nubar", "k_c")}
+        if not (1.0 <= point["h"] <= 1000.0 and 0.0 < point["nubar"] < material.nu_m and point["k_c"] > 0):
+            raise JobError(f"[marginal] start[{i}] needs h in [1, 1000], nubar in (0, nu_m = {material.nu_m}) "
+                           f"and k_c > 0, got {start!r}")
+        out.append(point)
+    hs = tuple(float(h) for h in _numbers("marginal", "h", section["h"]))
+    if not 1.0 <= min(hs) <= max(hs) <= 1000.0:
+        raise JobError(f"[marginal] h must lie in [1, 1000] grain diameters, got {list(hs)}")
+    check = section.get("check", False)
+    if not isinstance(check, bool):
+        raise JobError(f"[marginal] check must be true or false, got {check!r}")
+    return tuple(out), hs, _integer("marginal", "nev", section.get("nev", 2), 1, 20), check
 
 
 def _flows(data, material):

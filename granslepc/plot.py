@@ -208,29 +208,60 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
             written += _oblique_maps(ds, plt, title, prefix)
             if ds.sigma.shape[0] * ds.sigma.shape[1] > 1:
                 written += _oblique_overview(ds, plt, title, prefix)
-        if "marginal_nubar" in ds:
-            h = np.repeat(ds.h_critical.values[:, None], ds.sizes["crossing"], axis=1)
-            nubar, stationary = ds.marginal_nubar.values, ds.marginal_stationary.values
-            fig, ax = plt.subplots(figsize=(6.5, 5))
-            for flag, marker, label in ((0, "o", "propagating"), (1, "s", "stationary")):
-                sel = stationary == flag
-                ax.plot(h[sel], nubar[sel], marker, ls="none", label=f"marginal, {label} mode")
+        if "marginal_nubar" in ds or "curve_nubar" in ds:
+            written += _marginal_figures(ds, plt, title, prefix)
+    return written
+
+
+def _marginal_figures(ds, plt, title, prefix) -> list[str]:
+    """The marginal curve in the (h, nubar) plane (figures 4, 11, 12: the critical searches' points, the
+    followed branches as lines; stationary and propagating marginal modes; the paper's points A, B, C) and
+    lambda_c / h against h (figure 6)."""
+    import numpy as np
+    points = []   # (h, nubar, lambda_c, stationary) arrays of each source, with its label and line style
+    if "marginal_nubar" in ds:
+        h = np.repeat(ds.h_critical.values[:, None], ds.sizes["crossing"], axis=1)
+        points.append(("critical search", "none", h, ds.marginal_nubar.values, ds.marginal_lambda_c.values,
+                       ds.marginal_stationary.values))
+    if "curve_nubar" in ds:
+        h = np.repeat(ds.h_curve.values[None, :], ds.sizes["margin"], axis=0)
+        points.append(("followed", "-", h, ds.curve_nubar.values, ds.curve_lambda_c.values,
+                       ds.curve_stationary.values))
+    written = []
+    for stem, ylabel in (("marginal", r"$\bar\nu$"), ("lambda", r"$\lambda_c / h$")):
+        fig, ax = plt.subplots(figsize=(6.5, 5 if stem == "marginal" else 4.5))
+        h_max = 30.0
+        for source, line, h, nubar, lambda_c, stationary in points:
+            y = nubar if stem == "marginal" else lambda_c / h
+            h_max = max(h_max, float(np.nanmax(np.where(np.isfinite(y), h, np.nan), initial=0.0)) + 1)
+            if line != "none":   # one line per branch, through its points in h order
+                for row_h, row_y in zip(h, y):
+                    keep = np.isfinite(row_y)
+                    ax.plot(row_h[keep], row_y[keep], line, c="0.6", lw=1)
+            for flag, marker, kind in ((0, "o", "propagating"), (1, "s", "stationary")):
+                sel = (stationary == flag) & np.isfinite(y)
+                if sel.any():
+                    ax.plot(h[sel], y[sel], marker, ls="none", ms=4 if line != "none" else 6,
+                            label=f"marginal, {kind} mode ({source})")
+        if "curve_overtaken_re" in ds:   # followed margins where another mode is unstable ([marginal] check)
+            h = np.repeat(ds.h_curve.values[None, :], ds.sizes["margin"], axis=0)
+            y = ds.curve_nubar.values if stem == "marginal" else ds.curve_lambda_c.values / h
+            sel = np.isfinite(ds.curve_overtaken_re.values) & np.isfinite(y)
+            if sel.any():
+                ax.plot(h[sel], y[sel], "kx", ms=8, label="another mode unstable there")
+        if stem == "marginal":
             for name, (ph, pn) in PAPER_POINTS.items():
                 ax.plot(ph, pn, "k+", ms=9)
                 ax.annotate(name, (ph, pn), xytext=(4, 4), textcoords="offset points")
-            ax.set_xlabel(r"$h$ / $d$")
-            ax.set_ylabel(r"$\bar\nu$")
-            ax.set_xlim(0, max(30.0, float(np.nanmax(h)) + 1))
             ax.set_ylim(0, 0.45)
-            ax.legend(fontsize=8)
             ax.set_title(f"marginal stability ({title})", fontsize=9)
-            written += _save(fig, f"{prefix}-marginal")
-            fig, ax = plt.subplots(figsize=(6.5, 4.5))
-            ax.plot(h.ravel(), (ds.marginal_lambda_c.values / h).ravel(), "o")
-            ax.set_xlabel(r"$h$ / $d$")
-            ax.set_ylabel(r"$\lambda_c / h$")
+        else:
             ax.set_title(f"critical wavelength along the marginal curve ({title})", fontsize=9)
-            written += _save(fig, f"{prefix}-lambda")
+        ax.set_xlim(0, h_max)
+        ax.set_xlabel(r"$h$ / $d$")
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=8)
+        written += _save(fig, f"{prefix}-{stem}")
     return written
 
 

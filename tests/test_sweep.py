@@ -41,6 +41,11 @@ sigma_tol = 1e-7
     ("x = [", r"not valid TOML"),
     ("[solver]\nsigma_tol = 0\n[critical]\nh = [8.0]\n", r"\[solver\] sigma_tol must be a number in \[1e-14, 1\]"),
     ("[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2]\nkx = [0.1, 0.2]\n", r"\[modes\] kx must start at 0"),
+    ("[marginal]\nh = [8.0]\n", r"\[marginal\] needs start"),
+    ("[marginal]\nstart = []\nh = [8.0]\n", r"\[marginal\] start must be a non-empty list"),
+    ("[marginal]\nstart = [{h = 9.0, nubar = 0.16}]\nh = [8.0]\n", r"\[marginal\] start\[0\] must be a table of"),
+    ("[marginal]\nstart = [{h = 9.0, nubar = 0.7, k_c = 0.2}]\nh = [8.0]\n", r"start\[0\] needs h in \[1, 1000\], nubar in \(0, nu_m = 0.6\)"),
+    ("[marginal]\nstart = [{h = 9.0, nubar = 0.16, k_c = 0.2}]\nh = [0.5, 8.0]\n", r"\[marginal\] h must lie in \[1, 1000\]"),
 ])
 def test_bad_job_files_are_refused_naming_the_key(text, message):
     with pytest.raises(job.JobError, match=message):
@@ -141,6 +146,45 @@ def test_killed_two_rank_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     assert (a.status.values == 0).all() and (b.status.values == 0).all()
     np.testing.assert_allclose(a.sigma.values, b.sigma.values, rtol=1e-9)
     np.testing.assert_allclose(a.k_max.values, b.k_max.values, rtol=1e-7)
+
+
+MARGINAL = "[marginal]\nstart = [{h = 12.8, nubar = 0.0842, k_c = 0.1554}]\nh = [12.0, 13.5]\nnev = 1\n" \
+           "[solver]\nsigma_tol = 1e-4\n"
+
+
+def test_marginal_branches_start_at_their_start_and_go_both_ways():
+    work = job.parse(MARGINAL.replace("h = [12.0, 13.5]", "h = [11.0, 12.0, 13.5, 16.0]"))
+    follow = [t.params for t in work.tasks]
+    assert [(p["direction"], p["h"], p["at"]) for p in follow] == [("up", [12.8, 13.5, 16.0], (0, 0)),
+                                                                   ("down", [12.8, 12.0, 11.0], (0, 1))]
+    below = job.parse(MARGINAL.replace("h = [12.0, 13.5]", "h = [13.5]"))   # nothing below: no down task
+    assert [t.params["direction"] for t in below.tasks] == ["up"]
+
+
+@pytest.mark.slow
+def test_marginal_job_equals_the_follower_and_opens_in_xarray(tmp_path):
+    """A [marginal] job (one start, a branch each way) holds on (margin, h_curve) what critical.follow gives
+    called directly, and its figures are drawn."""
+    import xarray as xr
+
+    from granslepc import critical
+    from granslepc.model import Material
+    path = tmp_path / "job.toml"
+    path.write_text(MARGINAL)
+    out = tmp_path / "curve.h5"
+    assert cli.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    start = {"h": 12.8, "nubar": 0.0842, "k_c": 0.1554}
+    direct = critical.follow(Material(), start, [12.8, 13.5], nev=1, sigma_tol=1e-4)
+    for r in direct:
+        at = {"margin": 0, "h_curve": r["h"]}
+        assert float(ds.curve_nubar.sel(at)) == r["nubar"] and float(ds.curve_k_c.sel(at)) == r["k_c"]
+    assert ds.curve_status.values.tolist() == [[0, 0]] and ds.curve_start_nubar.values.tolist() == [0.0842]
+    assert ds.curve_lambda_c.attrs["units"] == "d" and (ds.curve_stationary.values[0] >= 0).sum() >= 3
+    down = ds.curve_nubar.sel(margin=0, h_curve=12.0)
+    assert down > float(ds.curve_nubar.sel(margin=0, h_curve=12.8))   # thinner flows go unstable denser
+    assert cli.main(["plot", str(out), "-o", str(tmp_path / "c")]) == 0
+    assert (tmp_path / "c-marginal.png").exists() and (tmp_path / "c-lambda.pdf").exists()
 
 
 def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path):
