@@ -534,80 +534,8 @@ def write_mode(path: str, mode, params: dict) -> None:
     attrs = {"title": MODE_TITLE, "statements": json.dumps(finite(mode.statements)),
              **{k: (json.dumps(finite(v)) if isinstance(v, (dict, list, tuple)) or v is None else v)
                 for k, v in provenance(info).items()}}
-    follow_tasks = [t for t in job.tasks if t.kind == "follow"]
-    if follow_tasks:
-        _curves(data, coords, job, follow_tasks, records)
     ds = xr.Dataset({k: xr.Variable(*v) for k, v in cf_variables(data).items()},
                     coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)
 
-
-CURVE_FIELDS = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree", "marginal inclination"),
-                "nu_wall": ("1", "marginal wall density"), "k_c": ("1/d", "critical wavenumber"),
-                "lambda_c": ("d", "critical wavelength 2 pi / k_c"),
-                "sigma_im": (SIGMA_UNITS, "frequency of the marginal mode")}
-
-
-def _curves(data, coords, job, tasks, records):
-    """The [marginal] branches (critical.follow) over (margin, h_curve): h_curve holds the job's h and every
-    h a branch reached (its halved steps included); NaN where a branch did not reach an h."""
-    from .batch import STATUS
-    reached = [r for t in tasks for r in (records.get(t.index) or {}).get("curve", []) if "lost" not in r]
-    hs = np.array(sorted(set(job.marginal_h) | {s["h"] for s in job.marginal_starts} | {r["h"] for r in reached}))
-    shape = (len(job.marginal_starts), hs.size)
-    coords["margin"] = ("margin", np.arange(shape[0]), {"long_name": "index of the [marginal] start"})
-    coords["h_curve"] = ("h_curve", hs, {"units": "d", "long_name": "thickness along the marginal curve"})
-    coords["direction"] = ("direction", np.array(["up", "down"]), {"long_name": "followed towards larger or "
-                                                                                "smaller h"})
-    values = {name: np.full(shape, np.nan) for name in CURVE_FIELDS}
-    stationary = np.full(shape, -1, dtype=np.int8)
-    evaluations = np.zeros(shape, dtype=np.int32)
-    overtaken = {key: np.full(shape, np.nan) for key in ("k", "re", "im")}   # NaN: not checked or none
-    status, message = _statuses(tasks, records, (shape[0], 2))
-    present = {tuple(t.params["at"]) for t in tasks}
-    for at in np.ndindex(shape[0], 2):
-        if at not in present:
-            message[at] = "no task: no h of the list on that side of the start"
-    lost_h = np.full((shape[0], 2), np.nan)
-    for t in tasks:
-        i, j = t.params["at"]
-        for r in (records.get(t.index) or {}).get("curve", []):
-            if "lost" in r:
-                lost_h[i, j] = r["h"]
-                continue
-            at = (i, int(np.searchsorted(hs, r["h"])))
-            for name in CURVE_FIELDS:
-                values[name][at] = r[name]
-            stationary[at] = r["kind"] == "stationary"
-            evaluations[at] = r["evaluations"]
-            for key in overtaken:
-                overtaken[key][at] = (r.get("overtaken") or {}).get(key, np.nan)
-    dims = ("margin", "h_curve")
-    for name, (unit, long_name) in CURVE_FIELDS.items():
-        data[f"curve_{name}"] = (dims, values[name], {"units": unit, "long_name": long_name})
-    data["curve_stationary"] = (dims, stationary, {"long_name": "marginal mode stationary (1) or propagating (0); "
-                                                                "-1: not reached",
-                                                   "flag_values": np.array([-1, 0, 1], dtype=np.int8),
-                                                   "flag_meanings": "none propagating stationary"})
-    data["curve_evaluations"] = (dims, evaluations, {"units": "1", "long_name": "flows evaluated for the secant "
-                                                                                "in nubar (0: not reached)"})
-    for key, unit, long_name in (("k", "1/d", "wavenumber"), ("re", SIGMA_UNITS, "growth rate"),
-                                 ("im", SIGMA_UNITS, "frequency")):
-        data[f"curve_overtaken_{key}"] = (dims, overtaken[key], {"units": unit, "long_name": (
-            f"{long_name} of another mode unstable at the margin's flow ([marginal] check; NaN: none or not "
-            "checked)")})
-    data["curve_checked"] = ((), np.int8(job.marginal_check), {"long_name": "1: each margin checked for other "
-                                                                           "unstable modes ([marginal] check)"})
-    for key in ("h", "nubar", "k_c"):
-        unit = {"h": "d", "nubar": "1", "k_c": "1/d"}[key]
-        data[f"curve_start_{key}"] = (("margin",), np.array([s[key] for s in job.marginal_starts]),
-                                      {"units": unit, "long_name": f"{key} of the start (an approximate margin)"})
-    data["curve_lost_h"] = (("margin", "direction"), lost_h, {"units": "d", "long_name": "thickness where the "
-                                                                                        "continuation was lost (NaN: "
-                                                                                        "not lost)"})
-    data["curve_status"] = (("margin", "direction"), status, {"long_name": "task status (-1: not run or no task)",
-                                                              "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
-                                                              "flag_meanings": "missing " + " ".join(
-                                                                  s.replace(" ", "_") for s in STATUS)})
-    data["curve_message"] = (("margin", "direction"), message.astype(str), {"long_name": "why the branch stopped"})

@@ -33,7 +33,7 @@ def main(folder):
                     print(f"margin {i}, h {h:6.3f}: nubar {nubar:.6f} lambda_c/h {lam / h:6.2f} ({ev} flows)")
             print(f"margin {i}: {[str(m) for m in ds.curve_message.values[i]]}")
     b = xr.open_dataset(os.path.join(folder, "ranks2.h5"), engine="h5netcdf")
-    same = all(np.array_equal(ds[v].values, b[v].values, equal_nan=True) for v in ds.data_vars
+    same = all(np.array_equal(ds[v].values, b[v].values, equal_nan=ds[v].dtype.kind in "fc") for v in ds.data_vars
                if v.startswith(("marginal", "curve")) or v in ("sigma", "verdict"))
     print(f"1-rank and 2-rank marginal results identical: {same}")
 
