@@ -263,14 +263,14 @@ def follow(material: Material, start: dict, hs, problem: Problem = Problem(), ne
     along_thickness(...).marginal with its h, or an approximate margin: with start's h first in hs it is
     converged there). At each h the marginal nubar is found by the secant method on G(nubar) = max_k Re sigma
     from the nubar and k_c extrapolated along the curve (log-log in h; the second point a Newton step with the
-    last margin's dG/dnubar; steps of at most FOLLOW_MAX_STEP nubar), each G a k-maximisation climbing from the
+    last margin's dG/dnubar; steps of at most FOLLOW_MAX_STEP times nubar), each G a k-maximisation climbing from the
     k of the nearest evaluation (dispersion.climb), each flow continued from the nearest one (inverse.continued);
     where that fails the step in h is halved (up to FOLLOW_HALVINGS times).
     Returns one record per h reached ({h, nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind,
     evaluations}, halving points included); where the continuation is lost (no steady flow, no maximum over k
     near the followed one, no sign change of G over FOLLOW_STALL flows: e.g. past the nose where two margins
-    meet, no convergence) the last record is {h, lost: reason} and
-    the curve stops there. Limit: it follows the one branch of the margin it starts on; check: each margin's
+    meet, an unresolved mode, no convergence) the last record is {h, lost: reason} and the curve stops there.
+    Limit: it follows the one branch of the margin it starts on; check: each margin's
     flow gets a dispersion relation over K_H_GRID / h, scouted at each k, and its record "overtaken" (None, or
     the k and sigma of another mode that is unstable there; along_thickness scans for such modes)."""
     solve = {"sigma_floor": SIGMA_FLOOR, **solve}

@@ -98,9 +98,10 @@ class Job:
         for i, h in enumerate(self.critical_h):
             out.append(Task(len(out), "critical", {"h": float(h), "at": (i,)}))
         for i, start in enumerate(self.marginal_starts):
+            # both branches converge the start first (the same record: deterministic; the down branch gets
+            # dG/dnubar from it)
             up = [start["h"]] + [h for h in self.marginal_h if h > start["h"]]
-            down = [start["h"]] + [h for h in reversed(self.marginal_h) if h < start["h"]]   # both converge
-            # the start first (the same record: deterministic), which gives the down branch dG/dnubar
+            down = [start["h"]] + [h for h in reversed(self.marginal_h) if h < start["h"]]
             for j, (direction, hs) in enumerate((("up", up), ("down", down))):
                 if len(hs) > 1 or direction == "up":
                     out.append(Task(len(out), "follow", {"start": dict(start), "direction": direction, "h": hs,

@@ -76,6 +76,38 @@ def test_a_longer_wave_is_unstable_at_the_followed_margin_of_h_30(is_real):
     assert found is not None and found["k"] < 0.012 and found["re"] > 1e-3, found
 
 
+def _growth(h, nubar, k, problem):
+    """max_k Re sigma near k (dispersion.climb from a fresh scout at k) of the flow of thickness h, mean
+    density nubar."""
+    flow = inverse.solve(Material(), h, nubar)
+    modes = dispersion.modes_at(flow, k, problem, 1, sigma_floor=critical.SIGMA_FLOOR, **SOLVE)
+    found = dispersion.climb(flow, math.log(k), 0.05, {math.log(k): modes}, problem, 1,
+                             sigma_floor=critical.SIGMA_FLOOR, **SOLVE)
+    return found[1][0].sigma.real
+
+
+@pytest.mark.slow
+def test_the_nose_of_the_unstable_region_lies_between_h_8_375_and_8_5(is_real):
+    """The paper: stable for every nubar below h 7. The corrected equations (docs/marginal-stability.md): the
+    followed margins meet between h 8.4375 and 8.5; at h 8.5 the band nubar 0.206-0.237 is unstable, at
+    h 8.375 the flow where the follower's secants found the largest growth rate is stable."""
+    problem = dispersion.Problem(real=is_real)
+    assert _growth(8.5, 0.22, 0.25, problem) > 1e-4
+    assert _growth(8.375, 0.227, 0.25, problem) < -1e-4
+
+
+@pytest.mark.slow
+def test_without_dissipation_the_critical_wave_is_about_twenty_thicknesses(is_real):
+    """The paper (figures 6, 12): with gamma = 0 in the perturbation energy balance lambda_c ~ 2 h. The
+    corrected equations: at h 9 the margin (followed from an approximate start) has lambda_c ~ 21 h, and
+    independently computed growth rates change sign across it."""
+    problem = dispersion.Problem(real=is_real, dissipation=0.0)
+    r, = critical.follow(Material(), {"h": 9.0, "nubar": 0.0712, "k_c": 0.0332}, [9.0], problem, nev=1, **SOLVE)
+    assert 15 < r["lambda_c"] / 9.0 < 30 and r["kind"] == "propagating"
+    below, above = (_growth(9.0, r["nubar"] + d, r["k_c"], problem) for d in (-2e-3, 2e-3))
+    assert below < 0 < above, (below, above)
+
+
 def test_bad_scan_is_refused():
     with pytest.raises(ValueError, match="n_scan must be an integer >= 2"):
         critical.along_thickness(Material(), 12.8, n_scan=1)
