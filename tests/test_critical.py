@@ -148,7 +148,7 @@ def test_a_smooth_crossing_is_marginal_and_a_jump_between_branches_is_not(monkey
     monkeypatch.setattr(critical, "domain", lambda material, h, window: (0.02, 0.4))
     monkeypatch.setattr(critical.inverse, "solve", lambda material, h, nubar: fake_flow(nubar))
     monkeypatch.setattr(critical.inverse, "continued",
-                        lambda material, h, nubar, guess, u_guess, jacobian: (fake_flow(nubar), None))
+                        lambda material, h, nubar, guess, jacobian: (fake_flow(nubar), None))
     monkeypatch.setattr(critical, "_scan", lambda flow, problem, nev, solve:
                         (0.2, complex(growth(flow.nubar), 0.05), "physical", False, []))
     monkeypatch.setattr(critical, "_local", lambda flow, start, problem, nev, solve, xatol:
