@@ -224,8 +224,8 @@ def _marginal_figures(ds, plt, title, prefix) -> list[str]:
         points.append(("critical search", "none", h, ds.marginal_nubar.values, ds.marginal_lambda_c.values,
                        ds.marginal_stationary.values))
     if "curve_nubar" in ds:
-        h = np.repeat(ds.h_curve.values[None, :], ds.sizes["margin"], axis=0)
-        points.append(("followed", "-", h, ds.curve_nubar.values, ds.curve_lambda_c.values,
+        curve_h = np.repeat(ds.h_curve.values[None, :], ds.sizes["margin"], axis=0)
+        points.append(("followed", "-", curve_h, ds.curve_nubar.values, ds.curve_lambda_c.values,
                        ds.curve_stationary.values))
     written = []
     for stem, ylabel in (("marginal", r"$\bar\nu$"), ("lambda", r"$\lambda_c / h$")):
@@ -244,11 +244,10 @@ def _marginal_figures(ds, plt, title, prefix) -> list[str]:
                     ax.plot(h[sel], y[sel], marker, ls="none", ms=4 if line != "none" else 6,
                             label=f"marginal, {kind} mode ({source})")
         if "curve_overtaken_re" in ds:   # followed margins where another mode is unstable ([marginal] check)
-            h = np.repeat(ds.h_curve.values[None, :], ds.sizes["margin"], axis=0)
-            y = ds.curve_nubar.values if stem == "marginal" else ds.curve_lambda_c.values / h
+            y = ds.curve_nubar.values if stem == "marginal" else ds.curve_lambda_c.values / curve_h
             sel = np.isfinite(ds.curve_overtaken_re.values) & np.isfinite(y)
             if sel.any():
-                ax.plot(h[sel], y[sel], "kx", ms=8, label="another mode unstable there")
+                ax.plot(curve_h[sel], y[sel], "kx", ms=8, label="another mode unstable there")
         if stem == "marginal":
             for name, (ph, pn) in PAPER_POINTS.items():
                 ax.plot(ph, pn, "k+", ms=9)
