@@ -9,6 +9,9 @@ Jacobian. Scanned flows get their whole dispersion relation over K_H_GRID / h (s
 mode born between two flows is not missed); the root finder's flows get bounded searches in log k within
 K_WINDOW of the k of the nearest point on either side (the larger maximum counts; the whole relation where
 both searches end on their bounds).
+
+:func:`follow` continues one marginal point along a list of thicknesses instead (a secant in nubar per h,
+each growth rate a climb in k from the nearest evaluation): the whole marginal curve in minutes.
 """
 from __future__ import annotations
 
