@@ -141,7 +141,7 @@ def _expected_cost(task: Task) -> float:
     critical search costs tens of dispersion relations, and thicker flows cost more; a followed branch costs
     about two dispersion relations per thickness."""
     if task.kind == "follow":
-        return 20.0 * len(task.params["h"]) * task.params["start"]["h"]
+        return 2.0 * len(task.params["h"]) * task.params["start"]["h"]
     return (100.0 if task.kind == "critical" else 1.0) * task.params.get("h", 10.0)
 
 
