@@ -225,8 +225,9 @@ def build_parser():
     _material_args(dp)
     _dispersion_args(dp)
     _critical_args(sub.add_parser("critical", help="marginal points along a thickness h (figures 4 and 6)"))
-    sw = sub.add_parser("sweep", help="batch job: dispersion relations over a flow grid and critical searches "
-                                      "(JOB.toml, see granslepc.job); MPI groups split the tasks")
+    sw = sub.add_parser("sweep", help="batch job: dispersion relations over a flow grid, critical searches and "
+                                      "marginal curves by continuation (JOB.toml, see granslepc.job); MPI groups "
+                                      "split the tasks")
     sw.add_argument("job_file", help="path of the TOML job file")
     sw.add_argument("-o", "--output", required=True, help="path of the HDF5 result file (xarray/h5netcdf readable)")
     sw.add_argument("--resume", action="store_true", help="complete a partial run from its journal OUT.parts")
