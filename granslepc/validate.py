@@ -109,16 +109,20 @@ def number(name: str, value, spec) -> None:
 
 def output(name: str, path, folder: bool = False) -> None:
     """An output path that can be written: not empty, its folder exists and is writable, and it is not a
-    folder (for a file) or not a file (for a folder)."""
+    folder (for a file) or not a file (for a folder). A folder is made with its missing parents (the command
+    makes it): then the nearest existing one must be a writable folder."""
     if path is None:
         return
     if not str(path).strip():
         raise InputError(f"{name} must be a path, got an empty string")
     path = os.path.abspath(path)
     if folder:
-        if os.path.exists(path) and not os.path.isdir(path):
-            raise InputError(f"{name} {path!r} is a file, not a folder")
-        parent = path if os.path.isdir(path) else os.path.dirname(path)
+        parent = path
+        while not os.path.exists(parent):
+            parent = os.path.dirname(parent)
+        if not os.path.isdir(parent):
+            raise InputError(f"{name} {path!r} is a file, not a folder" if parent == path else
+                             f"{name} {path!r} lies under the file {parent!r}")
     else:
         if os.path.isdir(path):
             raise InputError(f"{name} {path!r} is a folder: give a file name")

@@ -154,9 +154,9 @@ def test_atlas_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
 @pytest.mark.slow
 def test_demo_writes_its_files(tmp_path):
     """The demo builds its run from the spectrum command's own options (point B at a small n)."""
-    r = run(["demo", "-o", str(tmp_path / "demo"), "--n", "200"], tmp_path)
+    r = run(["demo", "-o", str(tmp_path / "out" / "demo"), "--n", "200"], tmp_path)   # as run/demo: out/ made too
     assert r.returncode == 0, r.stderr
-    assert sorted(os.listdir(tmp_path / "demo")) == ["demo.h5", "demo.png"]
+    assert sorted(os.listdir(tmp_path / "out" / "demo")) == ["demo.h5", "demo.png"]
     assert "physical" in r.stdout
 
 

@@ -72,6 +72,7 @@ CASES = [
     (["plot", "adir"], 2, "is a folder"),
     (["plot", "nosuch.h5"], 2, "does not exist"),
     (["demo", "-o", "text.txt"], 2, "is a file"),
+    (["demo", "-o", "text.txt/out/demo"], 2, "lies under the file"),
     (["nosuchcommand"], 2, "invalid choice"),
 ]
 FIXTURES = ("adir", "text.txt", "empty.h5")
