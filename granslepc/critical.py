@@ -109,12 +109,16 @@ def domain(material: Material, h: float, window=NUBAR_WINDOW) -> tuple:
     return lo, float(window[1])
 
 
+def _relation(flow, problem, nev, solve, **options):
+    """The whole dispersion relation over K_H_GRID / h, scouted at k h = K_H_SCOUT and continued from there
+    both ways (each k rescouted right of the continued modes); options: of dispersion.compute."""
+    return dispersion.compute(flow, K_H_GRID / flow.h, nev=nev, problem=problem, min_kept=1,
+                              scout_at=int(np.argmin(np.abs(np.log(K_H_GRID / K_H_SCOUT)))), **options, **solve)
+
+
 def _scan(flow, problem, nev, solve):
-    """(k, sigma, kind, at_edge, modes) of max_k Re sigma: the whole dispersion relation over K_H_GRID / h,
-    scouted at k h = K_H_SCOUT and continued from there both ways, then its most dangerous mode."""
-    ks = K_H_GRID / flow.h
-    d = dispersion.compute(flow, ks, nev=nev, problem=problem, xatol=K_SCAN_TOL, min_kept=1,
-                           scout_at=int(np.argmin(np.abs(np.log(K_H_GRID / K_H_SCOUT)))), **solve)
+    """(k, sigma, kind, at_edge, modes) of max_k Re sigma: the most dangerous mode of _relation."""
+    d = _relation(flow, problem, nev, solve, xatol=K_SCAN_TOL)
     best = d.most_dangerous
     sigma = d.best_modes[0].sigma if d.best_modes else complex(best["re"], best["im"])
     return best["k"], sigma, best["kind"], best["at_edge"], d.best_modes
@@ -316,9 +320,8 @@ def _overtaken(flow, problem, solve):
     """None, or {k, re, im} of the rightmost mode at the k of K_H_GRID / h (each scouted: whatever branch)
     where its Re sigma exceeds OVERTAKEN at this margin's flow: a mode the follower does not see makes the
     flow unstable there (e.g. at h 30 a longer wave)."""
-    ks = K_H_GRID / flow.h
-    d = dispersion.compute(flow, ks, nev=1, problem=problem, optimise=False, min_kept=1,
-                           scout_at=int(np.argmin(np.abs(np.log(K_H_GRID / K_H_SCOUT)))), **solve)
+    d = _relation(flow, problem, 1, solve, optimise=False)
+    ks = d.k
     growth = np.where(np.isfinite(d.sigma[:, 0].real), d.sigma[:, 0].real, -np.inf)
     i = int(np.argmax(growth))
     sigma = d.sigma[i, 0]

@@ -448,8 +448,7 @@ def _curves(data, coords, job, tasks, records):
             "checked)")})
     data["curve_checked"] = ((), np.int8(job.marginal_check), {"long_name": "1: each margin checked for other "
                                                                            "unstable modes ([marginal] check)"})
-    for key in ("h", "nubar", "k_c"):
-        unit = {"h": "d", "nubar": "1", "k_c": "1/d"}[key]
+    for key, unit in (("h", "d"), ("nubar", "1"), ("k_c", "1/d")):
         data[f"curve_start_{key}"] = (("margin",), np.array([s[key] for s in job.marginal_starts]),
                                       {"units": unit, "long_name": f"{key} of the start (an approximate margin)"})
     data["curve_lost_h"] = (("margin", "direction"), lost_h, {"units": "d", "long_name": "thickness where the "
@@ -538,4 +537,3 @@ def write_mode(path: str, mode, params: dict) -> None:
                     coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)
-
