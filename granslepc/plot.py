@@ -186,7 +186,7 @@ PAPER_POINTS = {"A": (12.8, 0.08), "B": (12.8, 0.13), "C": (12.8, 0.16)}   # fig
 def plot_sweep(path: str, prefix: str) -> list[str]:
     """From a sweep file: the dispersion relations of its flows (figure 5: Re and Im sigma of the rightmost
     mode against k), and, where it holds critical searches, the marginal curve in the (h, nubar) plane with
-    stationary and propagating marginal modes and the paper's points A, B, C (figures 4, 11, 12) and
+    stationary, propagating and continuum marginal modes and the paper's points A, B, C (figures 4, 11, 12) and
     lambda_c / h against h (figure 6). PNG and PDF."""
     import numpy as np
     import xarray as xr
@@ -231,7 +231,7 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
 
 def _marginal_figures(ds, plt, title, prefix) -> list[str]:
     """The marginal curve in the (h, nubar) plane (figures 4, 11, 12: the critical searches' points, the
-    followed branches as lines; stationary and propagating marginal modes; the paper's points A, B, C) and
+    followed branches as lines; stationary, propagating and continuum marginal modes; the paper's points A, B, C) and
     lambda_c / h against h (figure 6)."""
     import numpy as np
     points = []   # (h, nubar, lambda_c, stationary) arrays of each source, with its label and line style
@@ -254,7 +254,7 @@ def _marginal_figures(ds, plt, title, prefix) -> list[str]:
                 for row_h, row_y in zip(h, y):
                     keep = np.isfinite(row_y)
                     ax.plot(row_h[keep], row_y[keep], line, c="0.6", lw=1)
-            for flag, marker, kind in ((0, "o", "propagating"), (1, "s", "stationary")):
+            for flag, marker, kind in ((0, "o", "propagating"), (1, "s", "stationary"), (2, "D", "continuum")):
                 sel = (stationary == flag) & np.isfinite(y)
                 if sel.any():
                     ax.plot(h[sel], y[sel], marker, ls="none", ms=4 if line != "none" else 6,

@@ -38,6 +38,7 @@ def provenance(extra: dict | None = None) -> dict:
 
 
 SIGMA_UNITS = "sqrt(g/d)"
+MARGIN_KINDS = ("propagating", "stationary", "continuum")   # a margin's kind (critical), flagged 0, 1, 2 in files
 SPECTRUM_TITLE, ATLAS_TITLE, SWEEP_TITLE, MODE_TITLE = ("granslepc spectrum", "granslepc atlas", "granslepc sweep",
                                                         "granslepc mode")
 
@@ -359,14 +360,15 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
             for j, m in enumerate(r.get("marginal") or []):
                 for name in fields:
                     values[name][i, j] = m[name]
-                stationary[i, j] = m["kind"] == "stationary"
+                stationary[i, j] = MARGIN_KINDS.index(m["kind"])
                 stable_below[i, j] = m["stable_side"] == "below"
         for name, (unit, long_name) in fields.items():
             data[f"marginal_{name}"] = (("h_critical", "crossing"), values[name], {"units": unit, "long_name": long_name})
         data["marginal_stationary"] = (("h_critical", "crossing"), stationary,
-                                       {"long_name": "marginal mode stationary (1) or propagating (0); -1: none",
-                                        "flag_values": np.array([-1, 0, 1], dtype=np.int8),
-                                        "flag_meanings": "none propagating stationary"})
+                                       {"long_name": "marginal mode stationary (1), propagating (0) or merging "
+                                                     "into the continuum at sigma -> 0 (2); -1: none",
+                                        "flag_values": np.arange(-1, len(MARGIN_KINDS), dtype=np.int8),
+                                        "flag_meanings": "none " + " ".join(MARGIN_KINDS)})
         data["marginal_stable_below"] = (("h_critical", "crossing"), stable_below,
                                          {"long_name": "flows stable below (1) or above (0) the marginal nubar; -1: none",
                                           "flag_values": np.array([-1, 0, 1], dtype=np.int8),
@@ -380,6 +382,11 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         data["critical_message"] = (("h_critical",), cmessage.astype(str), {"long_name": "why a task is not done"})
         data["critical_scan"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("scan")
                                                  for t in crit_tasks}), {"long_name": "every flow evaluated (JSON)"})
+        data["critical_through"] = ((), json.dumps({str(t.params["h"]): [m.get("through") for m in
+                                                                         (records.get(t.index) or {}).get("marginal")
+                                                                         or []] for t in crit_tasks}),
+                                    {"long_name": "per margin of kind continuum (or found through a jump): the "
+                                                  "mode followed through the jump (JSON)"})
         data["critical_jumps"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("jumps")
                                                   for t in crit_tasks}),
                                   {"long_name": "sign changes of max_k Re sigma that are jumps between mode branches "

@@ -150,7 +150,8 @@ sigma_tol = 1e-7
 def synthetic_line(monkeypatch, growth, local=True):
     """critical.along_thickness on a synthetic G(nubar) = growth(nubar) over the domain (0.02, 0.4): flows are
     namespaces, every scanned relation has its maximum at k 0.2 with Im sigma 0.05, the local k-maximisations
-    return the same (None where local is False: the whole relation instead)."""
+    return the same (None where local is False: the whole relation instead); a jumping mode followed through a
+    jump is gone (critical._followed)."""
     import types
 
     from granslepc import critical
@@ -161,7 +162,9 @@ def synthetic_line(monkeypatch, growth, local=True):
     monkeypatch.setattr(critical, "domain", lambda material, h, window: (0.02, 0.4))
     monkeypatch.setattr(critical.inverse, "solve", lambda material, h, nubar: fake_flow(nubar))
     monkeypatch.setattr(critical.inverse, "continued",
-                        lambda material, h, nubar, guess, jacobian: (fake_flow(nubar), None))
+                        lambda material, h, nubar, guess, jacobian=None: (fake_flow(nubar), None))
+    monkeypatch.setattr(critical, "_followed", lambda flow, k, sigma, problem, solve:
+                        {"nubar": flow.nubar, "kind": "none"})   # a jumping mode is lost beyond the jump
     monkeypatch.setattr(critical, "_scan", lambda flow, problem, nev, solve:
                         (0.2, complex(growth(flow.nubar), 0.05), "physical", False, []))
     monkeypatch.setattr(critical, "_local", lambda flow, start, problem, nev, solve, xatol:

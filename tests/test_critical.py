@@ -164,3 +164,44 @@ def test_a_margin_that_fresh_spectra_do_not_reproduce_is_not_reported(monkeypatc
         assert not c.marginal and c.verdict == "jump" and len(c.jumps) == 1
         assert c.jumps[0]["nubar"] == pytest.approx(0.1, abs=critical.NUBAR_TOL)
         assert "not reproduced by fresh spectra" in c.jumps[0]["reason"]
+
+
+def _through(monkeypatch, followed, im=0.0):
+    """A synthetic line whose G jumps at nubar 0.3 from a small positive growth (the jumping mode, 0.004) to
+    -0.5, with the jumping mode followed through it as followed(nubar) = (kind, Re sigma), Im sigma = im."""
+    synthetic_line(monkeypatch, lambda nubar: 0.004 if nubar < 0.3 else -0.5)
+
+    def point(flow, k, sigma, problem, solve):
+        kind, re = followed(flow.nubar)
+        return {"nubar": flow.nubar, "re": re, "im": im, "kind": kind, "error": 1e-9, "n": 900, "outside": 0.1}
+    monkeypatch.setattr(critical, "_followed", point)
+    return critical.along_thickness(Material(), 10.0, n_scan=5)
+
+
+def test_a_jumping_mode_that_merges_into_the_continuum_is_a_margin_of_kind_continuum(monkeypatch):
+    """The mode beside the jump, followed at its k, is physical up to the jump and an image of the continuum
+    beyond: a margin of kind continuum at the jump, with the followed points as evidence; where it stays
+    physical and does not cross (or is far from sigma = 0) the jump stands."""
+    c = _through(monkeypatch, lambda nubar: ("physical", 0.004) if nubar <= 0.3 else ("continuum", -1e-4))
+    assert c.verdict == "marginal" and not c.jumps and len(c.marginal) == 1
+    m = c.marginal[0]
+    assert m["kind"] == "continuum" and m["stable_side"] == "above" and m["sigma_im"] == 0.0
+    assert 0.3 - critical.NUBAR_TOL <= m["nubar"] <= m["through"][-1]["nubar"] and m["k_c"] == 0.2
+    assert [p["kind"] for p in m["through"]] == ["physical", "physical", "continuum"]
+    assert m["growth_below"] == 0.004 and m["growth_above"] == -1e-4
+    assert m["through"][-1]["nubar"] - m["nubar"] == pytest.approx(critical.THROUGH[2], abs=critical.NUBAR_TOL)
+    for stays, im in ((lambda nubar: ("physical", 0.004), 0.0),
+                      (lambda nubar: ("physical", 0.004) if nubar <= 0.3 else ("continuum", -1e-4), 0.05)):
+        c = _through(monkeypatch, stays, im)   # physical throughout; or |sigma| = 0.05 >= MERGE: not at 0
+        assert not c.marginal and c.verdict == "jump" and len(c.jumps) == 1
+
+
+def test_a_jumping_mode_that_crosses_zero_isolated_is_an_ordinary_margin(monkeypatch):
+    """Followed through the jump, the mode stays physical and its Re sigma changes sign between two followed
+    flows: a margin of the usual kind at the zero interpolated between them."""
+    c = _through(monkeypatch, lambda nubar: ("physical", 0.004 - 10.0 * (nubar - 0.3)), im=0.05)
+    assert c.verdict == "marginal" and len(c.marginal) == 1
+    m = c.marginal[0]
+    assert m["kind"] == "propagating" and m["sigma_im"] == 0.05
+    assert m["nubar"] == pytest.approx(0.3004, abs=2 * critical.NUBAR_TOL)
+    assert m["growth_below"] > 0 > m["growth_above"]

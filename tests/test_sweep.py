@@ -1,5 +1,6 @@
 """Batch sweeps: job files refused with the key named; results equal the single-flow dispersion relation;
 xarray opens the file; a 2-rank job killed with SIGKILL and resumed equals an uninterrupted serial run."""
+import json
 import os
 import signal
 import subprocess
@@ -184,7 +185,11 @@ def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path
     marginal = [{"nubar": 0.0842, "theta_deg": 20.7, "nu_wall": 0.0797, "k_c": 0.155, "lambda_c": 40.5,
                  "sigma_im": 0.0775, "kind": "propagating", "stable_side": "below"},
                 {"nubar": 0.25, "theta_deg": 21.7, "nu_wall": 0.05, "k_c": 0.2, "lambda_c": 31.4,
-                 "sigma_im": 0.0, "kind": "stationary", "stable_side": "above"}]
+                 "sigma_im": 0.0, "kind": "stationary", "stable_side": "above"},
+                {"nubar": 0.2764, "theta_deg": 21.8, "nu_wall": 0.04, "k_c": 0.25, "lambda_c": 25.1,
+                 "sigma_im": 0.0, "kind": "continuum", "stable_side": "above",
+                 "through": [{"nubar": 0.2756, "re": 0.0017, "im": 0.0, "kind": "physical", "error": 1e-9, "n": 1350,
+                              "outside": 0.003}, {"nubar": 0.2766, "kind": "none"}]}]
     records = {1: {"index": 1, "kind": "critical", "status": "done", "verdict": "marginal", "marginal": marginal,
                    "scan": [], "seconds": 1.0}}
     out = tmp_path / "crit.h5"
@@ -192,9 +197,10 @@ def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.critical_status.values.tolist() == [-1, 0] and ds.critical_message.values[0] == "missing: not run"
     assert ds.verdict.values.tolist() == ["missing", "marginal"]
-    np.testing.assert_array_equal(ds.marginal_nubar.values[1], [0.0842, 0.25])
-    assert ds.marginal_stationary.values[1].tolist() == [0, 1] and np.isnan(ds.marginal_nubar.values[0]).all()
-    assert ds.marginal_stable_below.values[1].tolist() == [1, 0]
+    np.testing.assert_array_equal(ds.marginal_nubar.values[1], [0.0842, 0.25, 0.2764])
+    assert ds.marginal_stationary.values[1].tolist() == [0, 1, 2] and np.isnan(ds.marginal_nubar.values[0]).all()
+    assert ds.marginal_stable_below.values[1].tolist() == [1, 0, 0]
+    assert json.loads(str(ds.critical_through.values))["12.8"] == [None, None, marginal[2]["through"]]
     assert ds.marginal_lambda_c.attrs["units"] == "d"
     written = cli.main(["plot", str(out), "-o", str(tmp_path / "c")])
     assert written == 0 and (tmp_path / "c-marginal.png").exists() and (tmp_path / "c-lambda.pdf").exists()
