@@ -205,3 +205,21 @@ def test_a_jumping_mode_that_crosses_zero_isolated_is_an_ordinary_margin(monkeyp
     assert m["kind"] == "propagating" and m["sigma_im"] == 0.05
     assert m["nubar"] == pytest.approx(0.3004, abs=2 * critical.NUBAR_TOL)
     assert m["growth_below"] > 0 > m["growth_above"]
+
+
+@pytest.mark.slow
+def test_the_stationary_mode_of_h_12_8_ends_in_the_continuum_near_nubar_0_2764(is_real):
+    """h 12.8, k 0.25 (~4 min): the stationary mode that leads the search's G up to its jump near 0.2756 is
+    physical (real) at nubar 0.2746-0.2757 with Re sigma falling to 0, and beyond it only an image of the
+    continuum is found: a margin of kind continuum, where Re sigma extrapolates to 0, within the followed flows."""
+    solve, problem = {"sigma_tol": 1e-6}, dispersion.Problem(real=is_real)
+    flow = inverse.solve(Material(), 12.8, 0.2756)
+    start = critical._followed(flow, 0.25, 0.0017, problem, solve)
+    assert start["kind"] == "physical" and 0 < start["re"] < critical.MERGE and start["im"] < critical.STATIONARY
+    end = critical.Point(0.2756, flow, None, 0.25, complex(start["re"], 0.0), "physical", False, [])
+    m = critical._through_jump(Material(), 12.8, 0.2756, end, 1.0, False, problem, solve)
+    kinds = [p["kind"] for p in m["through"]]
+    assert m["kind"] == "continuum" and kinds == ["physical"] * 3 + ["continuum"]
+    growth = [p["re"] for p in m["through"][:3]]
+    assert growth[0] > growth[1] > growth[2] > 0
+    assert m["through"][2]["nubar"] < m["nubar"] < m["through"][3]["nubar"] and m["stable_side"] == "above"
