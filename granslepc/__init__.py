@@ -25,17 +25,17 @@ def flow(theta: float | None = None, nu_wall: float | None = None, h: float | No
     errors.InputError (a ValueError) for parameters out of range."""
     import dataclasses
 
-    from . import validate
-    from .baseflow import solve
+    from . import ranges
+    from .flows.baseflow import solve
     from .errors import InputError
-    from .inverse import slip_guess, solve as invert
-    from .model import Material
+    from .flows.inverse import slip_guess, solve as invert
+    from .physics.model import Material
     by_angle, by_shape = (theta, nu_wall) != (None, None), (h, nubar) != (None, None)
     if by_angle == by_shape or None in ((theta, nu_wall) if by_angle else (h, nubar)):
         raise InputError("give either theta and nu_wall, or h and nubar")
     for name, value in (("theta", theta), ("nu_wall", nu_wall), ("h", h), ("nubar", nubar)):
         if value is not None:
-            validate.number(name, value, validate.RANGES[name])
+            ranges.number(name, value, ranges.RANGES[name])
     unknown = sorted(set(material) - {f.name for f in dataclasses.fields(Material)})
     if unknown:
         raise InputError(f"unknown material parameter(s) {unknown}; valid: "
@@ -56,27 +56,29 @@ def eigenmodes(flow, k: float, nev: int = 4, **options):
     gravity, dissipation). Uses the PETSc build of petsc_env.import_petsc (real unless GRANSLEPC_SCALAR)."""
     import inspect
 
-    from . import petsc_env, spectrum, validate
-    from .baseflow import BaseFlow
+    from .numerics import petsc
+    from .stability import spectrum
+    from . import ranges
+    from .flows.baseflow import BaseFlow
     from .errors import InputError
-    from .operator import StabilityProblem
+    from .stability.problem import StabilityProblem
     if not isinstance(flow, BaseFlow):
         raise InputError(f"flow must be a baseflow.BaseFlow (what granslepc.flow returns), got {type(flow).__name__}")
-    validate.number("k", k, validate.RANGES["k"])
+    ranges.number("k", k, ranges.RANGES["k"])
     scalar = options.pop("scalar", None)
     if scalar is not None:
-        validate.choice("scalar", scalar, validate.CHOICES["scalar"])
+        ranges.choice("scalar", scalar, ranges.CHOICES["scalar"])
     problem_keys = ("farfield", "real", "gravity", "dissipation")
     settings = {key: options.pop(key) for key in problem_keys if key in options}
     if "farfield" in settings:
-        validate.choice("farfield", settings["farfield"], validate.CHOICES["farfield"])
+        ranges.choice("farfield", settings["farfield"], ranges.CHOICES["farfield"])
     for key in ("gravity", "dissipation"):
         if key in settings:
-            validate.number(key, settings[key], validate.RANGES[key])
+            ranges.number(key, settings[key], ranges.RANGES[key])
     unknown = sorted(set(options) - set(inspect.signature(spectrum.compute).parameters) - {"problem", "nev"})
     if unknown:
         raise InputError(f"unknown option(s) {unknown}: eigenmodes takes those of spectrum.compute and "
                          f"{', '.join(problem_keys)}")
-    PETSc, _ = petsc_env.import_petsc(scalar)
+    PETSc, _ = petsc.import_petsc(scalar)
     settings.setdefault("real", PETSc.ScalarType().dtype.kind != "c")
     return spectrum.compute(StabilityProblem(flow, k, **settings), nev=nev, **options)

@@ -8,10 +8,11 @@ import time
 
 import pytest
 
-from granslepc import baseflow, petsc_env, threads
-from granslepc.model import Material
+from granslepc.flows import baseflow
+from granslepc.numerics import petsc as petsc_env, threads
+from granslepc.physics.model import Material
 
-threads.limit(1)   # as the CLI does (granslepc.threads): one BLAS thread per process, MPI ranks included
+threads.limit(1)   # as the CLI does (granslepc.numerics.threads): one BLAS thread per process, MPI ranks included
 
 # (theta, nu0(0)) of the paper's points, from the (h, nubar) inversion (tests/test_baseflow.py checks them)
 POINT_B = (21.27094330197979, 0.06148000864613681)        # h 12.8, nubar 0.13
@@ -107,7 +108,7 @@ def is_real(petsc):
 
 
 def assert_conventions(path, groups=(None,)):
-    """A result file that netCDF/CF readers take as it is: granslepc.results.open and xarray with the netCDF4
+    """A result file that netCDF/CF readers take as it is: granslepc.io.results.open and xarray with the netCDF4
     engine (where installed) open every group without phony dimensions; every variable has a long name and,
     unless it is text, units; complex variables come with their _real and _imag parts (netCDF-C does not see complex types); the
     provenance holds the creation time."""
@@ -115,7 +116,7 @@ def assert_conventions(path, groups=(None,)):
 
     import numpy as np
 
-    from granslepc import results
+    from granslepc.io import results
     engines = ["h5netcdf"] + (["netcdf4"] if importlib.util.find_spec("netCDF4") else [])
     for group in groups:
         for engine in engines:
@@ -154,7 +155,7 @@ def synthetic_line(monkeypatch, growth, local=True):
     jump is gone (critical._followed)."""
     import types
 
-    from granslepc import critical
+    from granslepc.studies import critical
 
     def fake_flow(nubar):
         return types.SimpleNamespace(theta_deg=20.0, nu_wall=0.1, u_slip=1.0, h=10.0, nubar=nubar)

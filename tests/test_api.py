@@ -1,4 +1,4 @@
-"""The documented Python API: granslepc.flow, granslepc.eigenmodes, granslepc.results.open, and the example
+"""The documented Python API: granslepc.flow, granslepc.eigenmodes, granslepc.io.results.open, and the example
 script run/examples/api.py."""
 import os
 import subprocess
@@ -7,9 +7,9 @@ import sys
 import pytest
 
 import granslepc
-import granslepc.results
-from granslepc import spectrum
-from granslepc.operator import StabilityProblem
+import granslepc.io.results
+from granslepc.stability import spectrum
+from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B
 
@@ -53,9 +53,9 @@ def test_example_script_runs():
 def test_results_open_refuses_what_is_not_a_result(tmp_path):
     (tmp_path / "t.txt").write_text("x")
     with pytest.raises(ValueError, match="not an HDF5 file"):
-        granslepc.results.open(str(tmp_path / "t.txt"))
+        granslepc.io.results.open(str(tmp_path / "t.txt"))
     with pytest.raises(ValueError, match="does not exist"):
-        granslepc.results.open(str(tmp_path / "none.h5"))
+        granslepc.io.results.open(str(tmp_path / "none.h5"))
 
 
 def test_docs_links_exist():

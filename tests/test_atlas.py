@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from granslepc import atlas, baseflow, inverse
-from granslepc.model import Material
+from granslepc.flows import atlas, baseflow, inverse
+from granslepc.physics.model import Material
 
 NU_WALLS = (0.002, 0.55, 9)   # log-spaced wall densities: the top of the range is reached by dilute flows
 # where the phi = 0.25 and 0.35 flows exist (a scan of 14-34 degrees x 0.2-0.59: run/paper/parameter-influence)

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, flow
-from granslepc import baseflow, inverse, model
-from granslepc import linearization as lin
-from granslepc.model import Material
+from granslepc.flows import baseflow, inverse
+from granslepc.physics import model
+from granslepc.physics import linearization as lin
+from granslepc.physics.model import Material
 
 
 def test_profile_satisfies_odes_and_far_field_condition():

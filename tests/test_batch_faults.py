@@ -26,7 +26,10 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, clean_env, mpirun, signal_one_rank
-from granslepc import batch, cli, files, job, results
+from granslepc.jobs import runner, spec
+from granslepc.cli import commands
+from granslepc import files
+from granslepc.io import results
 from test_sweep import JOB
 
 TESTS = os.path.dirname(os.path.abspath(__file__))
@@ -42,7 +45,7 @@ def fake_execute(work, task, comm):
     sigma = (theta * 1e-3 + nu) * np.arange(1, size + 1) + 1j * theta * 1e-2
     return {"index": task.index, "kind": task.kind, "params": task.params,
             "flow": {"theta_deg": theta, "nu_wall": nu, "h": theta / 2, "nubar": 2 * nu},
-            "sigma": batch._pairs(sigma), "error": [1e-9 * theta] * size, "mode_kind": [0] * size, "n": [400] * size,
+            "sigma": runner._pairs(sigma), "error": [1e-9 * theta] * size, "mode_kind": [0] * size, "n": [400] * size,
             "most_dangerous": {"k": float(work.k[0]), "re": nu, "im": theta}, "status": "done", "seconds": 0.0}
 
 
@@ -54,7 +57,7 @@ def computed(monkeypatch):
     def execute(work, task, comm):
         done.append(task.index)
         return fake_execute(work, task, comm)
-    monkeypatch.setattr(batch, "execute", execute)
+    monkeypatch.setattr(runner, "execute", execute)
     return done
 
 
@@ -63,7 +66,7 @@ def sweep(tmp_path, computed):
     """(job path, run(output, *options) -> exit code) over the 2 x 4 grid."""
     path = tmp_path / "job.toml"
     path.write_text(GRID)
-    return path, lambda out, *options: cli.main(["sweep", str(path), "-o", str(out), "--quiet", *options])
+    return path, lambda out, *options: commands.main(["sweep", str(path), "-o", str(out), "--quiet", *options])
 
 
 @pytest.fixture
@@ -106,7 +109,7 @@ def test_a_full_disk_is_one_line_the_journal_intact_and_resume_completes(sweep, 
         f"granslepc: error: No space left on device: cannot write {out} (N bytes); the journal {out}.parts is intact: "
         "free space and run again with --resume\n"), err
     assert not out.exists() and not [n for n in os.listdir(tmp_path) if ".tmp-" in n or n.endswith(".lock")]
-    parts = batch.journal_dir(str(out))
+    parts = runner.journal_dir(str(out))
     assert sorted(n for n in os.listdir(parts) if n.startswith("task-")) == [f"task-{i:06d}.json" for i in range(8)]
     computed.clear()
     assert sweep[1](out, "--resume") == 0 and computed == [] and not os.path.exists(parts)
@@ -117,7 +120,7 @@ def test_damaged_and_foreign_records_are_moved_aside_and_recomputed(sweep, whole
                                                                     computed, caplog):
     out = tmp_path / "out.h5"
     journal_of_a_failed_write(sweep, out, monkeypatch, capsys)
-    parts = batch.journal_dir(str(out))
+    parts = runner.journal_dir(str(out))
     path = [os.path.join(parts, f"task-{i:06d}.json") for i in range(8)]
     text = [open(p).read() for p in path]
     record = [json.loads(t) for t in text]
@@ -151,7 +154,7 @@ def test_rejected_records_are_kept_in_the_journal(sweep, tmp_path, monkeypatch, 
     """What --resume moves aside stays under OUT.parts/rejected/ (until the job completes)."""
     out = tmp_path / "out.h5"
     journal_of_a_failed_write(sweep, out, monkeypatch, capsys)
-    parts = batch.journal_dir(str(out))
+    parts = runner.journal_dir(str(out))
     open(os.path.join(parts, "task-000002.json"), "w").write("{")
     def interrupted(*args):
         raise KeyboardInterrupt
@@ -167,7 +170,7 @@ def test_a_resume_with_another_version_or_settings_is_refused_unless_accepted(sw
                                                                               capsys, computed, change, said):
     out = tmp_path / "out.h5"
     journal_of_a_failed_write(sweep, out, monkeypatch, capsys)
-    parts = batch.journal_dir(str(out))
+    parts = runner.journal_dir(str(out))
     first = os.path.join(parts, "task-000000.json")
     for name in os.listdir(parts):   # records 1-7 were computed by "another run" of this very code
         if name.startswith("task-") and name != "task-000000.json":
@@ -182,7 +185,7 @@ def test_a_resume_with_another_version_or_settings_is_refused_unless_accepted(sw
     assert sweep[1](out, "--resume") == 2 and computed == []
     err = capsys.readouterr().err
     assert "1 record(s) of the journal" in err and said in err and "--accept-changes" in err, err
-    assert not os.path.exists(batch.lock_path(str(out))) and os.path.exists(first)
+    assert not os.path.exists(runner.lock_path(str(out))) and os.path.exists(first)
     assert sweep[1](out, "--accept-changes") == 2 and "goes with --resume" in capsys.readouterr().err
     assert sweep[1](out, "--resume", "--accept-changes") == 0 and sorted(computed) == list(range(1, 8))
     assert_same(out, whole)
@@ -198,7 +201,7 @@ def test_a_journal_without_job_toml_is_rebuilt_and_stale_temporaries_removed(swe
                                                                              capsys, computed, caplog):
     out = tmp_path / "out.h5"
     journal_of_a_failed_write(sweep, out, monkeypatch, capsys)
-    parts = batch.journal_dir(str(out))
+    parts = runner.journal_dir(str(out))
     os.unlink(os.path.join(parts, "job.toml"))
     os.unlink(os.path.join(parts, "task-000003.json"))
     past = time.time() - 3600
@@ -223,7 +226,7 @@ def _holder(job_path, out, release):
         import os, sys, time
         sys.path.insert(0, {TESTS!r})
         import test_batch_faults as t
-        from granslepc import batch, cli
+        from granslepc.jobs import runner as batch; from granslepc.cli import commands as cli
         def held(work, task, comm):
             while not os.path.exists({str(release)!r}):
                 time.sleep(0.05)
@@ -234,7 +237,7 @@ def _holder(job_path, out, release):
     (release.parent / "holder.py").write_text(script)   # a file: under -c, PETSc would take "-c" for an option
     proc = subprocess.Popen([sys.executable, str(release.parent / "holder.py")], env={**clean_env(), "PYTHONPATH": os.path.dirname(TESTS)},
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    lock, deadline = batch.lock_path(str(out)), time.time() + 120
+    lock, deadline = runner.lock_path(str(out)), time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         if os.path.exists(lock) and os.path.getsize(lock) > 0:
             return proc
@@ -254,7 +257,7 @@ def test_a_second_writer_is_refused_naming_the_holder_or_waits(sweep, whole, tmp
             err = capsys.readouterr().err
             assert f"held by pid {first.pid} on host {socket.gethostname()}" in err and "--wait" in err, err
         assert computed == [] and first.poll() is None
-        monkeypatch.setattr(batch, "LOCK_POLL", 0.1)
+        monkeypatch.setattr(runner, "LOCK_POLL", 0.1)
         threading.Timer(1.0, release.touch).start()
         assert sweep[1](out, "--resume", "--wait") == 2   # the first completed the file meanwhile
         assert "is complete" in capsys.readouterr().err
@@ -264,7 +267,7 @@ def test_a_second_writer_is_refused_naming_the_holder_or_waits(sweep, whole, tmp
     finally:
         release.touch()
         assert first.wait(timeout=120) == 0, first.stderr.read()
-    assert computed == [] and not os.path.exists(batch.lock_path(str(out)))
+    assert computed == [] and not os.path.exists(runner.lock_path(str(out)))
     assert_same(out, whole)
 
 
@@ -272,12 +275,12 @@ def test_a_stale_lock_of_a_killed_run_is_taken_over_with_a_warning(sweep, whole,
     out = tmp_path / "out.h5"
     gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
     dead = int(gone.stdout)
-    open(batch.lock_path(str(out)), "w").write(json.dumps({"host": socket.gethostname(), "pid": dead,
+    open(runner.lock_path(str(out)), "w").write(json.dumps({"host": socket.gethostname(), "pid": dead,
                                                           "started": "2026-01-01T00:00:00+00:00"}))
     with caplog.at_level(logging.WARNING, logger="granslepc"):
         assert sweep[1](out) == 0
     assert any(f"took over the stale lock {out}.lock of pid {dead}" in r.getMessage() for r in caplog.records)
-    assert not os.path.exists(batch.lock_path(str(out)))
+    assert not os.path.exists(runner.lock_path(str(out)))
     assert_same(out, whole)
 
 
@@ -339,7 +342,7 @@ def test_sweep_output_and_journal_are_readable_by_others(sweep, tmp_path, monkey
     try:
         out = tmp_path / "out.h5"
         journal_of_a_failed_write(sweep, out, monkeypatch, capsys)
-        parts = batch.journal_dir(str(out))
+        parts = runner.journal_dir(str(out))
         modes = {os.stat(os.path.join(parts, n)).st_mode & 0o777 for n in os.listdir(parts)}
         assert sweep[1](out, "--resume") == 0
     finally:
@@ -358,7 +361,7 @@ def test_a_signal_during_the_final_write_leaves_no_temporary_after_the_next_run(
         import os, sys, time
         sys.path.insert(0, {TESTS!r})
         import test_batch_faults as t
-        from granslepc import batch, cli, files
+        from granslepc.jobs import runner as batch; from granslepc.cli import commands as cli; from granslepc import files
         batch.execute = t.fake_execute
         real = files._write_all
         def interrupted(fd, data):
@@ -373,7 +376,7 @@ def test_a_signal_during_the_final_write_leaves_no_temporary_after_the_next_run(
     (tmp_path / "interrupted.py").write_text(script)
     r = subprocess.run([sys.executable, str(tmp_path / "interrupted.py")], env={**clean_env(), "PYTHONPATH": os.path.dirname(TESTS)},
                        capture_output=True, text=True, timeout=120)
-    parts = batch.journal_dir(str(out))
+    parts = runner.journal_dir(str(out))
     left = sorted(n for n in os.listdir(tmp_path) + os.listdir(parts) if ".tmp-" in n or n.endswith(".lock"))
     if signum == signal.SIGKILL:
         assert r.returncode == code and len(left) == 2 and left[0].startswith(files.temporaries(str(out))) \
@@ -456,7 +459,7 @@ def test_one_rank_killed_at_random_times_resumes_to_the_uninterrupted_file(tmp_p
         left = [n for n in os.listdir(tmp_path) if n.startswith(files.temporaries(str(out)))]
         stale += bool(left)
         for _ in range(3):   # one resume completes the file; more only where one failed
-            if out.exists() and not os.path.exists(batch.journal_dir(str(out))):
+            if out.exists() and not os.path.exists(runner.journal_dir(str(out))):
                 break
             r = _sweep_2(path, out, "--resume")
             assert r.returncode == 0 and "moved to" not in r.stderr, (what, r.stderr)   # no damaged record

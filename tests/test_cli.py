@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from conftest import POINT_B, assert_conventions
-from granslepc import threads
+from granslepc.numerics import threads
 
 GRANSLEPC = [sys.executable, "-m", "granslepc"]
 
@@ -27,7 +27,7 @@ def test_version_and_info(tmp_path):
 
 
 def test_blas_threads_default_one_and_option(tmp_path):
-    """One BLAS thread per process unless --threads says otherwise (granslepc.threads; the environment's
+    """One BLAS thread per process unless --threads says otherwise (granslepc.numerics.threads; the environment's
     setting: test_threads); a bad count is refused."""
     pytest.importorskip("threadpoolctl")
     bare = {k: v for k, v in os.environ.items() if k not in threads.ENVIRONMENT}
@@ -172,9 +172,9 @@ def _options(parser):
 def test_every_option_shows_its_units_or_choices_and_default():
     """--help of every command: a numeric option gives its range and units (from the validation table), a
     text option its choices or what it is (a path, a complex sigma), and each gives its default."""
-    from granslepc import cli
+    from granslepc.cli import commands
     problems = []
-    for command, action in _options(cli.build_parser()):
+    for command, action in _options(commands.build_parser()):
         if action.nargs == 0 or action.dest == "help":
             continue
         text = action.help or ""

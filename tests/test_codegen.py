@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from granslepc import codegen
-from granslepc import linearization as lin
+from granslepc.physics import codegen
+from granslepc.physics import linearization as lin
 
 
 @pytest.mark.parametrize("real", [True, False])

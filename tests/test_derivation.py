@@ -1,11 +1,11 @@
-"""Symbolically generated equations (granslepc.linearization) against the paper's, typos corrected."""
+"""Symbolically generated equations (granslepc.physics.linearization) against the paper's, typos corrected."""
 import numpy as np
 import pytest
 
 import paper_appendix
-from granslepc import linearization as lin
-from granslepc import model
-from granslepc.model import Material
+from granslepc.physics import linearization as lin
+from granslepc.physics import model
+from granslepc.physics.model import Material
 
 rng = np.random.default_rng(7)
 STATES = [(rng.uniform(0.02, 0.5), rng.uniform(0.1, 50), rng.uniform(0.1, 20), rng.uniform(-2, 2),

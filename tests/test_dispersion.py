@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, flow
-from granslepc import cli, dispersion, spectrum
-from granslepc.operator import StabilityProblem
+from granslepc.cli import commands
+from granslepc.studies import dispersion
+from granslepc.stability import spectrum
+from granslepc.stability.problem import StabilityProblem
 
 
 @pytest.fixture(scope="module")
@@ -99,10 +101,10 @@ def test_bad_mechanism_scale_is_refused():
 
 
 def test_cli_dispersion_json_and_bad_range(capsys):
-    rc = cli.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.3",
+    rc = commands.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.3",
                    "--k-max", "0.2", "--json"])
     assert rc == 2 and "--k-min and --k-max" in capsys.readouterr().err
-    rc = cli.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.2",
+    rc = commands.main(["dispersion", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k-min", "0.2",
                    "--k-max", "0.3", "--nk", "2", "--nev", "1", "--json", "--quiet"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and [row["k"] for row in out["dispersion"]] == [0.2, 0.3]

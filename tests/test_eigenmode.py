@@ -1,13 +1,13 @@
-"""Mode data and the paper's physical statements of section 5 computed from the mode (granslepc.perturbation,
-granslepc.eigenmode, `granslepc mode`, `granslepc plot MODE.h5`)."""
+"""Mode data and the paper's physical statements of section 5 computed from the mode (granslepc.stability.perturbation,
+granslepc.stability.eigenmode, `granslepc mode`, `granslepc plot MODE.h5`)."""
 import json
 import math
 
 import numpy as np
 import pytest
 
-from granslepc import eigenmode, perturbation, spectrum
-from granslepc.operator import StabilityProblem
+from granslepc.stability import eigenmode, perturbation, spectrum
+from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B, assert_conventions, flow
 from test_cli import run

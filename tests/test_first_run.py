@@ -13,10 +13,12 @@ import pytest
 import sympy as sp
 
 import granslepc
-from granslepc import atlas, baseflow, codegen, inverse, threads
-from granslepc.baseflow import NoSteadyFlow
+from granslepc.flows import atlas, baseflow, inverse
+from granslepc.physics import codegen
+from granslepc.numerics import threads
+from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.errors import InputError
-from granslepc.model import Material
+from granslepc.physics.model import Material
 
 from conftest import POINT_B, clean_env
 

@@ -117,7 +117,7 @@ def test_a_signal_during_a_write_leaves_no_file(tmp_path, signum, code):
     progress: neither the target nor the temporary file remains."""
     script = textwrap.dedent(f"""
         import os, signal, sys, time
-        from granslepc import cli
+        from granslepc.cli import commands as cli
         from granslepc.files import atomic_path
         signal.signal({int(signum)}, cli._signalled)
         try:
@@ -136,11 +136,11 @@ def test_a_signal_during_a_write_leaves_no_file(tmp_path, signum, code):
 
 def test_internal_error_is_one_line_with_exit_1_and_a_traceback_with_debug(tmp_path, monkeypatch):
     """An internal failure is not bad input: exit 1, one line; --debug shows the traceback."""
-    from granslepc import cli
+    from granslepc.cli import commands
 
     def broken(a, petsc_argv):
         raise ZeroDivisionError("a bug")
-    monkeypatch.setitem(cli.COMMANDS, "baseflow", broken)
-    assert cli.main(["baseflow", "--theta", "21", "--nu-wall", "0.06"]) == 1
+    monkeypatch.setitem(commands.COMMANDS, "baseflow", broken)
+    assert commands.main(["baseflow", "--theta", "21", "--nu-wall", "0.06"]) == 1
     with pytest.raises(ZeroDivisionError):
-        cli.main(["--debug", "baseflow", "--theta", "21", "--nu-wall", "0.06"])
+        commands.main(["--debug", "baseflow", "--theta", "21", "--nu-wall", "0.06"])

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, flow
-from granslepc import grid, solver, spectrum
+from granslepc.numerics import grid, eigensolvers
+from granslepc.stability import spectrum
 from granslepc.errors import InputError
-from granslepc.operator import StabilityProblem
+from granslepc.stability.problem import StabilityProblem
 
 SIGMA_B = 0.0589805999857 + 0.0716660664630j   # point B, k 0.2 (known to 1e-10)
 H30 = (22.642116034424763, 0.014208774017181978)    # h 30, nubar 0.1 (inverse.solve)
@@ -75,7 +76,7 @@ def sigmas(theta_nu, target, ns, kind):
     out = []
     for n in ns:
         _, A, B, _ = setup.matrices(n)
-        values = solver.solve_sparse(A, B, 5, target=target, nev=1).values
+        values = eigensolvers.solve_sparse(A, B, 5, target=target, nev=1).values
         out.append(complex(values[np.argmin(np.abs(values - target))]))
     return np.array(out)
 

@@ -9,9 +9,12 @@ import numpy as np
 import pytest
 
 from conftest import synthetic_line
-from granslepc import batch, critical, dispersion, inverse, spectrum
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.jobs import runner
+from granslepc.studies import critical, dispersion
+from granslepc.flows import inverse
+from granslepc.stability import spectrum
+from granslepc.physics.model import Material
+from granslepc.stability.problem import StabilityProblem
 
 
 def _level(sigmas, n):
@@ -130,8 +133,8 @@ def test_growth_rates_and_the_sweep_status_ignore_unresolved_modes(monkeypatch):
 
     job = types.SimpleNamespace(kx=None, k=ks, nev=2, problem=dispersion.Problem(), solver={})
     task = types.SimpleNamespace(index=0, kind="flow", params={"h": 10.0, "nubar": 0.2})
-    monkeypatch.setattr(batch, "_flow_of", lambda job, task: types.SimpleNamespace(summary=lambda: {}))
-    record = batch.execute(job, task, None)
+    monkeypatch.setattr(runner, "_flow_of", lambda job, task: types.SimpleNamespace(summary=lambda: {}))
+    record = runner.execute(job, task, None)
     assert record["status"] == "not converged" and record["message"] == dispersion.unresolved(d)
     assert record["most_dangerous"]["re"] == pytest.approx(0.02, abs=1e-7)
 
@@ -176,7 +179,7 @@ def test_plot_draws_only_physical_values_on_the_curves(tmp_path, monkeypatch):
     the unresolved one (k 0.3, Re 0.5) is a hollow marker apart; a spurious value is not drawn."""
     import xarray as xr
 
-    from granslepc import plot
+    from granslepc.io import plot
     ks = [0.1, 0.2, 0.3, 0.4]
     sigma = np.array([0.01, 0.02, 0.5, 0.7]) + 0.05j
     kind = np.array([spectrum.KINDS.index(k) for k in ("physical", "physical", "unresolved", "spurious")], np.int8)

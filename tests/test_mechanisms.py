@@ -1,10 +1,10 @@
-"""Adjoint modes and the growth rate split by mechanism (granslepc.adjoint, granslepc.mechanisms)."""
+"""Adjoint modes and the growth rate split by mechanism (granslepc.stability.adjoint, granslepc.stability.mechanisms)."""
 import numpy as np
 import pytest
 
-from granslepc import adjoint, mechanisms, spectrum
-from granslepc.governing import MECHANISMS
-from granslepc.operator import StabilityProblem
+from granslepc.stability import adjoint, mechanisms, spectrum
+from granslepc.physics.governing import MECHANISMS
+from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B, flow
 

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from granslepc import model
-from granslepc.model import Material
+from granslepc.physics import model
+from granslepc.physics.model import Material
 
 
 @pytest.mark.parametrize("g0", model.RADIAL_DISTRIBUTIONS)
@@ -41,5 +41,6 @@ def test_invalid_material(kwargs, name):
 
 def test_the_validation_layer_bounds_nu_m_by_the_model_limit():
     """validate.PACKING (kept free of the sympy import of model) is model.NU_M_LIMIT."""
-    from granslepc import model, validate
-    assert validate.PACKING == model.NU_M_LIMIT
+    from granslepc.physics import model
+    from granslepc import ranges
+    assert ranges.PACKING == model.NU_M_LIMIT

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, flow
-from granslepc import spectrum
-from granslepc.operator import StabilityProblem
+from granslepc.stability import spectrum
+from granslepc.stability.problem import StabilityProblem
 
 
 @pytest.fixture
@@ -51,7 +51,7 @@ def test_oblique_modes_two_ranks_equal_serial(petsc, world, is_real):
 
 @pytest.mark.mpi
 def test_mechanism_split_two_ranks_equal_serial(petsc, world, point_b):
-    from granslepc import mechanisms
+    from granslepc.stability import mechanisms
     problem = point_b
     sigma = 0.0589806 + 0.0716661j
     par = mechanisms.split(problem, sigma, 300, comm=world)
@@ -65,15 +65,16 @@ def test_mechanism_split_two_ranks_equal_serial(petsc, world, point_b):
 def test_atlas_two_ranks_equal_serial(is_real):
     from mpi4py import MPI
 
-    from granslepc import atlas, sweep
-    from granslepc.model import Material
+    from granslepc.flows import atlas
+    from granslepc import parallel
+    from granslepc.physics.model import Material
     comm = MPI.COMM_WORLD
     if comm.Get_size() < 2:
         pytest.skip("needs mpirun -n 2 (run/tests does it)")
     if not is_real:
         pytest.skip("the atlas does not use PETSc: the real-build pass checks it")
     grid = atlas.Grid.spaced((19.0, 21.0), 3, (0.03, 0.2), 3)
-    par = atlas.compute(Material(), grid, mapper=sweep.mapper(comm, progress=False))
+    par = atlas.compute(Material(), grid, mapper=parallel.mapper(comm, progress=False))
     ser = atlas.compute(Material(), grid)
     assert (par.status == ser.status).all() and (ser.status == 0).any()
     for name in atlas.QUANTITIES:
@@ -87,13 +88,14 @@ def test_oblique_map_rows_over_two_ranks_equal_serial(petsc, world, is_real):
     --kx-max` does under mpirun, equal the serial map exactly, on every rank."""
     from mpi4py import MPI
 
-    from granslepc import oblique, sweep
-    from granslepc.dispersion import Problem
+    from granslepc.studies import oblique
+    from granslepc import parallel
+    from granslepc.studies.dispersion import Problem
     if is_real:
         pytest.skip("oblique modes need the complex build: the complex pass checks them")
     b, kxs, ks = flow(*POINT_B), [0.0, 0.03, 0.06], [0.15, 0.25]
     options = dict(nev=1, optimise=False, n=200, sigma_tol=1e-6, comm=petsc.COMM_SELF)
-    par = oblique.compute(b, kxs, ks, Problem(real=False), mapper=sweep.mapper(MPI.COMM_WORLD, progress=False),
+    par = oblique.compute(b, kxs, ks, Problem(real=False), mapper=parallel.mapper(MPI.COMM_WORLD, progress=False),
                           **options)
     ser = oblique.compute(b, kxs, ks, Problem(real=False), **options)
     assert np.array_equal(par.sigma, ser.sigma, equal_nan=True) and np.all(np.isfinite(ser.sigma))
@@ -107,31 +109,31 @@ def test_a_two_rank_sweep_runs_under_rank_0s_lock(world, tmp_path, monkeypatch):
     import json
     import os
 
-    from granslepc import batch, job
+    from granslepc.jobs import runner, spec
     comm = world.tompi4py()
     out = os.path.join(comm.bcast(str(tmp_path), root=0), "out.h5")
     holder = comm.bcast(os.getpid(), root=0)
     seen = []
 
     def observe(work, task, group):
-        with open(batch.lock_path(out)) as fh:
+        with open(runner.lock_path(out)) as fh:
             seen.append(json.load(fh)["pid"])
         return {"index": task.index, "kind": task.kind, "params": task.params, "status": "failed",
                 "message": "observed", "seconds": 0.0}
-    monkeypatch.setattr(batch, "execute", observe)
-    work = job.parse("[flows]\ntheta = [5.0, 6.0, 7.0, 8.0]\nnu_wall = [0.1]\n[modes]\nk = [0.2]\n")
-    counts = batch.run(work, out, comm=comm)
+    monkeypatch.setattr(runner, "execute", observe)
+    work = spec.parse("[flows]\ntheta = [5.0, 6.0, 7.0, 8.0]\nnu_wall = [0.1]\n[modes]\nk = [0.2]\n")
+    counts = runner.run(work, out, comm=comm)
     assert seen and set(seen) == {holder} and sum(comm.allgather(len(seen))) == 4
     if comm.Get_rank() == 0:
-        assert counts["failed"] == 4 and os.path.exists(out) and not os.path.exists(batch.lock_path(out))
+        assert counts["failed"] == 4 and os.path.exists(out) and not os.path.exists(runner.lock_path(out))
 
 
 @pytest.mark.mpi
 def test_a_new_material_s_guess_table_is_built_by_both_ranks_as_one_would_build_it(world, tmp_path, monkeypatch):
     """inverse.share_table deals the atlases' rows over the ranks; rank 0 caches the table, which every rank's
     guess_table then reads (not built again); it equals the table one rank builds alone."""
-    from granslepc import atlas, inverse
-    from granslepc.model import Material
+    from granslepc.flows import atlas, inverse
+    from granslepc.physics.model import Material
     comm = world.tompi4py()
     monkeypatch.setenv("GRANSLEPC_CACHE_DIR", comm.bcast(str(tmp_path / "cache"), root=0))
     monkeypatch.setattr(inverse, "GUESS_GRID", atlas.Grid.spaced((16.0, 20.0), 3, (0.05, 0.2), 2))

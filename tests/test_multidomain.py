@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from conftest import POINT_B, flow
 
-from granslepc import discretization, multidomain, solver, spectrum
+from granslepc.numerics import discretization, multidomain, eigensolvers
+from granslepc.stability import spectrum
 from granslepc.errors import InputError
-from granslepc.operator import BoundaryRow, StabilityProblem
+from granslepc.stability.problem import BoundaryRow, StabilityProblem
 
 # (theta, nu0(0)) of the dense flow h 12.8, nubar 0.224 (from the (h, nubar) inversion; the test checks them)
 DENSE = (21.699015603046195, 0.048986394602951386)
@@ -41,7 +42,7 @@ def _manufactured_eigenvalues(method, n, interfaces=(), count=4):
     disc = discretization.discretize(method, n, Z_MAX, 1.0, interfaces=interfaces)
     dirichlet = [BoundaryRow(end, 0, np.zeros(2), np.array([1.0, 0.0])) for end in (0, -1)]
     A, B = discretization.assemble(disc, _manufactured_coefficients(disc.z), dirichlet)
-    lam = solver.solve_dense(A, B, vectors=False).values   # sigma = lambda (NB multiplies lambda)
+    lam = eigensolvers.solve_dense(A, B, vectors=False).values   # sigma = lambda (NB multiplies lambda)
     return np.sort(lam.real[(lam.real > 0) & (abs(lam.imag) < 1e-6)])[:count]
 
 

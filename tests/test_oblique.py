@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from granslepc import spectrum
-from granslepc.operator import StabilityProblem
+from granslepc.stability import spectrum
+from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B, flow
 from test_cli import run
@@ -114,7 +114,7 @@ def test_the_map_s_best_point_is_that_of_the_leading_physical_mode():
     without a physical mode has none (kind none, re NaN)."""
     import numpy as np
 
-    from granslepc import dispersion, oblique
+    from granslepc.studies import dispersion, oblique
     codes = dispersion.KIND_CODES
     sigma = np.full((2, 3, 2), -0.3 + 0.1j)
     kind = np.full((2, 3, 2), codes["physical"])

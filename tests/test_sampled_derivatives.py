@@ -1,14 +1,14 @@
-"""granslepc.sampled_derivatives: the operator with the base-flow derivatives as inputs (eqs 4.3-4.4) against
+"""granslepc.checks.sampled_derivatives: the operator with the base-flow derivatives as inputs (eqs 4.3-4.4) against
 the package's, Chebyshev-differentiated base-flow derivatives against the exact ones, and the verdict on the
 hypothesis that the paper's stationary modes came from them (docs/n50-hypothesis.md)."""
 import numpy as np
 import pytest
 
 from conftest import STATIONARY, flow
-from granslepc import linearization as lin
-from granslepc import model
-from granslepc import sampled_derivatives as sd
-from granslepc.operator import StabilityProblem
+from granslepc.physics import linearization as lin
+from granslepc.physics import model
+from granslepc.checks import sampled_derivatives as sd
+from granslepc.stability.problem import StabilityProblem
 
 
 @pytest.mark.parametrize("real", [True, False])

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, PROPAGATING, STATIONARY, flow
-from granslepc import solver, spectrum
-from granslepc.operator import StabilityProblem
+from granslepc.numerics import eigensolvers
+from granslepc.stability import spectrum
+from granslepc.stability.problem import StabilityProblem
 
 THIN = (18.613039587195143, 0.21857469557225992)   # h 5, nubar 0.2 (inverse map from the guess 18.6, 0.21)
 
@@ -111,7 +112,7 @@ def test_continuum_segment_bounds_the_crowd(is_real):
 
 def test_continuum_formula_is_the_principal_part(is_real):
     """sigma_loc(z) from the operator's coefficients equals the hand-derived -nu0 f1'(nu0) T0^1/2 / (f0 + 4/3 f2)."""
-    from granslepc import model
+    from granslepc.physics import model
     b = flow(*POINT_B)
     z = np.linspace(0.0, 3 * b.h, 50)
     nu0, _, T0, _ = b.state(z)
@@ -178,7 +179,7 @@ def test_petsc_lu_pattern_and_fallback(is_real, target, caplog):
     pattern is completed before SLEPc shifts it), and a zero pivot (target 0) falls back to MUMPS."""
     import scipy.sparse as sps
     A = sps.csr_matrix(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 2.0]]))
-    pairs = solver.solve_sparse(A, sps.identity(3, format="csr"), 1, target, nev=3)
+    pairs = eigensolvers.solve_sparse(A, sps.identity(3, format="csr"), 1, target, nev=3)
     assert np.allclose(sorted(pairs.values.real), [-1.0, 1.0, 2.0], atol=1e-12), pairs.values
     assert np.all(pairs.residuals < 1e-12)
     assert ("lu mumps)" if target == 0.0 else "lu petsc)") in pairs.info["solver"]

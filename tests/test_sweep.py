@@ -11,8 +11,12 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, assert_conventions, clean_env, flow, gone, mpirun, point_b_job
-from granslepc import cli, dispersion, job, results, spectrum
-from granslepc.operator import StabilityProblem
+from granslepc.cli import commands
+from granslepc.studies import dispersion
+from granslepc.jobs import spec
+from granslepc.io import results
+from granslepc.stability import spectrum
+from granslepc.stability.problem import StabilityProblem
 
 JOB = point_b_job([POINT_B[0]])
 
@@ -39,15 +43,15 @@ JOB = point_b_job([POINT_B[0]])
     ("[marginal]\nstart = [{h = 9.0, nubar = 0.16, k_c = 0.2}]\nh = [0.5, 8.0]\n", r"\[marginal\] h must be a number in \[1, 5000\)"),
 ])
 def test_bad_job_files_are_refused_naming_the_key(text, message):
-    with pytest.raises(job.JobError, match=message):
-        job.parse(text)
+    with pytest.raises(spec.JobError, match=message):
+        spec.parse(text)
 
 
 def test_bad_job_exits_2_and_writes_nothing(tmp_path, capsys):
     path = tmp_path / "bad.toml"
     path.write_text("[modes]\nk = [0.1]\n")
     out = tmp_path / "out.h5"
-    assert cli.main(["sweep", str(path), "-o", str(out)]) == 2
+    assert commands.main(["sweep", str(path), "-o", str(out)]) == 2
     assert "[flows] and [modes] go together" in capsys.readouterr().err
     assert not out.exists() and not os.path.exists(str(out) + ".parts")
 
@@ -56,15 +60,15 @@ def test_the_solver_grid_of_a_job_reaches_the_solves_and_the_file(tmp_path):
     """[solver] grid: the default spectrum.GRID, or the one named, in the settings every task's solves get and in
     the sweep file's attributes."""
     import xarray as xr
-    assert job.parse(JOB).solver["grid"] == spectrum.GRID == "adapted"
-    work = job.parse(JOB + 'grid = "malik"\n')
+    assert spec.parse(JOB).solver["grid"] == spectrum.GRID == "adapted"
+    work = spec.parse(JOB + 'grid = "malik"\n')
     assert work.solver["grid"] == "malik"
     results.write_sweep(str(tmp_path / "out.h5"), work, {}, {})
     assert xr.open_dataset(tmp_path / "out.h5", engine="h5netcdf").attrs["grid"] == "malik"
 
 
 def test_tasks_cover_the_grid_and_the_thicknesses():
-    work = job.parse(JOB + "[critical]\nh = [6.0, 8.0]\n")
+    work = spec.parse(JOB + "[critical]\nh = [6.0, 8.0]\n")
     kinds = [t.kind for t in work.tasks]
     assert kinds == ["flow", "flow", "critical", "critical"] and work.k.tolist() == [0.15, 0.2, 0.25]
     assert [t.params["at"] for t in work.tasks] == [(0, 0), (0, 1), (0,), (1,)]
@@ -76,7 +80,7 @@ def test_sweep_file_equals_the_dispersion_relation_and_opens_in_xarray(tmp_path,
     path = tmp_path / "job.toml"
     path.write_text(JOB)
     out = tmp_path / "out.h5"
-    assert cli.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
+    assert commands.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
     assert not os.path.exists(str(out) + ".parts")
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.sigma.dims == ("theta", "nu_wall", "k", "mode") and ds.sigma.dtype == complex
@@ -92,7 +96,7 @@ def test_sweep_file_equals_the_dispersion_relation_and_opens_in_xarray(tmp_path,
     assert run.returncode == 0, run.stderr
     together = xr.open_dataset(grouped, engine="h5netcdf")
     np.testing.assert_allclose(together.sigma.values, ds.sigma.values, rtol=1e-9)
-    assert cli.main(["plot", str(out), "-o", str(tmp_path / "fig")]) == 0
+    assert commands.main(["plot", str(out), "-o", str(tmp_path / "fig")]) == 0
     assert (tmp_path / "fig-dispersion.png").stat().st_size > 10000 and (tmp_path / "fig-dispersion.pdf").exists()
 
 
@@ -130,7 +134,7 @@ def test_killed_two_rank_sweep_resumes_to_the_uninterrupted_result(tmp_path):
                              env=clean_env())
     assert resumed.returncode == 0, resumed.stderr
     assert f"{4 - len(done)} task(s) of 4 to run" in resumed.stderr
-    assert cli.main(["sweep", str(path), "-o", str(whole), "--quiet"]) == 0
+    assert commands.main(["sweep", str(path), "-o", str(whole), "--quiet"]) == 0
     a, b = (xr.open_dataset(p, engine="h5netcdf") for p in (killed, whole))
     assert (a.status.values == 0).all() and (b.status.values == 0).all()
     np.testing.assert_allclose(a.sigma.values, b.sigma.values, rtol=1e-9)
@@ -142,11 +146,11 @@ MARGINAL = "[marginal]\nstart = [{h = 12.8, nubar = 0.0842, k_c = 0.1554}]\nh = 
 
 
 def test_marginal_branches_start_at_their_start_and_go_both_ways():
-    work = job.parse(MARGINAL.replace("h = [12.0, 13.5]", "h = [11.0, 12.0, 13.5, 16.0]"))
+    work = spec.parse(MARGINAL.replace("h = [12.0, 13.5]", "h = [11.0, 12.0, 13.5, 16.0]"))
     follow = [t.params for t in work.tasks]
     assert [(p["direction"], p["h"], p["at"]) for p in follow] == [("up", [12.8, 13.5, 16.0], (0, 0)),
                                                                    ("down", [12.8, 12.0, 11.0], (0, 1))]
-    below = job.parse(MARGINAL.replace("h = [12.0, 13.5]", "h = [13.5]"))   # nothing below: no down task
+    below = spec.parse(MARGINAL.replace("h = [12.0, 13.5]", "h = [13.5]"))   # nothing below: no down task
     assert [t.params["direction"] for t in below.tasks] == ["up"]
 
 
@@ -156,12 +160,12 @@ def test_marginal_job_equals_the_follower_and_opens_in_xarray(tmp_path):
     called directly, and its figures are drawn."""
     import xarray as xr
 
-    from granslepc import critical
-    from granslepc.model import Material
+    from granslepc.studies import critical
+    from granslepc.physics.model import Material
     path = tmp_path / "job.toml"
     path.write_text(MARGINAL)
     out = tmp_path / "curve.h5"
-    assert cli.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
+    assert commands.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
     ds = xr.open_dataset(out, engine="h5netcdf")
     start = {"h": 12.8, "nubar": 0.0842, "k_c": 0.1554}
     direct = critical.follow(Material(), start, [12.8, 13.5], nev=1, sigma_tol=1e-4)
@@ -172,7 +176,7 @@ def test_marginal_job_equals_the_follower_and_opens_in_xarray(tmp_path):
     assert ds.curve_lambda_c.attrs["units"] == "d" and (ds.curve_stationary.values[0] >= 0).sum() >= 3
     down = ds.curve_nubar.sel(margin=0, h_curve=12.0)
     assert down > float(ds.curve_nubar.sel(margin=0, h_curve=12.8))   # thinner flows go unstable denser
-    assert cli.main(["plot", str(out), "-o", str(tmp_path / "c")]) == 0
+    assert commands.main(["plot", str(out), "-o", str(tmp_path / "c")]) == 0
     assert (tmp_path / "c-marginal.png").exists() and (tmp_path / "c-lambda.pdf").exists()
 
 
@@ -181,7 +185,7 @@ def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path
     message), and the marginal-curve and lambda_c / h figures drawn from it."""
     import xarray as xr
 
-    work = job.parse("[critical]\nh = [8.0, 12.8]\n")
+    work = spec.parse("[critical]\nh = [8.0, 12.8]\n")
     marginal = [{"nubar": 0.0842, "theta_deg": 20.7, "nu_wall": 0.0797, "k_c": 0.155, "lambda_c": 40.5,
                  "sigma_im": 0.0775, "kind": "propagating", "stable_side": "below"},
                 {"nubar": 0.25, "theta_deg": 21.7, "nu_wall": 0.05, "k_c": 0.2, "lambda_c": 31.4,
@@ -202,7 +206,7 @@ def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path
     assert ds.marginal_stable_below.values[1].tolist() == [1, 0, 0]
     assert json.loads(str(ds.critical_through.values))["12.8"] == [None, None, marginal[2]["through"]]
     assert ds.marginal_lambda_c.attrs["units"] == "d"
-    written = cli.main(["plot", str(out), "-o", str(tmp_path / "c")])
+    written = commands.main(["plot", str(out), "-o", str(tmp_path / "c")])
     assert written == 0 and (tmp_path / "c-marginal.png").exists() and (tmp_path / "c-lambda.pdf").exists()
 
 
@@ -211,7 +215,7 @@ def test_a_task_without_steady_flow_is_recorded_and_the_job_goes_on(tmp_path):
     path = tmp_path / "job.toml"
     path.write_text("[flows]\ntheta = [5.0]\nnu_wall = [0.1]\n[modes]\nk = [0.2]\n")
     out = tmp_path / "out.h5"
-    assert cli.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
+    assert commands.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.status.values.tolist() == [[1]] and "no steady flow at theta = 5" in str(ds.message.values[0, 0])
     assert np.isnan(ds.sigma.values).all() and (ds.kind.values == -1).all()
@@ -238,14 +242,14 @@ def test_sigterm_stops_a_sweep_cleanly_and_resume_completes_it(tmp_path):
     assert proc.returncode == 143 and "terminated by SIGTERM" in err
     leftovers = [n for n in os.listdir(tmp_path) + os.listdir(parts) if ".tmp-" in n]
     assert leftovers == [] and not out.exists()
-    assert cli.main(["sweep", str(path), "-o", str(out), "--resume", "--quiet"]) == 0 and out.exists()
+    assert commands.main(["sweep", str(path), "-o", str(out), "--resume", "--quiet"]) == 0 and out.exists()
 
 
 @pytest.mark.slow
 def test_an_oblique_job_has_a_kx_axis_and_the_most_dangerous_mode_over_kx_and_k(tmp_path):
     """[modes] kx: sigma over (theta, nu_wall, kx, k, mode) in the complex build (chosen by itself), the kx = 0
     row the transverse modes, the kx row the oblique ones of `granslepc spectrum --kx`, and kx_max, k_max of
-    the 2-D optimum (granslepc.oblique) inside the map at point B."""
+    the 2-D optimum (granslepc.studies.oblique) inside the map at point B."""
     import json
 
     import xarray as xr
@@ -271,7 +275,7 @@ def test_an_oblique_job_has_a_kx_axis_and_the_most_dangerous_mode_over_kx_and_k(
                         "--json"], capture_output=True, text=True, timeout=600)
     lead = json.loads(r.stdout)["eigenvalues"][0]
     assert abs(sigma[1, 1] - complex(lead["re"], lead["im"])) < 1e-6
-    assert cli.main(["plot", str(out), "-o", str(tmp_path / "fig"), "--quiet"]) == 0
+    assert commands.main(["plot", str(out), "-o", str(tmp_path / "fig"), "--quiet"]) == 0
     assert (tmp_path / "fig-oblique-0-0.png").stat().st_size > 10000
 
 
@@ -281,7 +285,7 @@ def test_oblique_overview_figure_of_a_multi_flow_sweep(tmp_path):
     import xarray as xr
     from PIL import Image
 
-    from granslepc import plot
+    from granslepc.io import plot
     h, nubar, kx, k = [9.0, 12.8], [0.1, 0.16, 0.22], [0.0, 0.04], [0.1, 0.2]
     rng = np.random.default_rng(0)
     sigma = rng.normal(size=(2, 3, 2, 2, 1)) * 0.05 + 1j * rng.normal(size=(2, 3, 2, 2, 1))

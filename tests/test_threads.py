@@ -1,7 +1,7 @@
-"""granslepc.threads: the BLAS thread count is set, reported and validated."""
+"""granslepc.numerics.threads: the BLAS thread count is set, reported and validated."""
 import pytest
 
-from granslepc import threads
+from granslepc.numerics import threads
 from granslepc.errors import InputError
 
 

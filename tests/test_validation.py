@@ -1,4 +1,4 @@
-"""One validation for the command line, the job files and the Python API (granslepc.validate's tables): job-file
+"""One validation for the command line, the job files and the Python API (granslepc.ranges's tables): job-file
 keys refused as the options of the same name are, with the key named, before anything is allocated; a sweep
 whose every task failed exits 5; the API raises InputError naming the parameter; internal errors under MPI
 print once; a signal to one rank of an MPI sweep ends every rank with 128 + signum, and --resume completes it."""
@@ -16,20 +16,23 @@ import pytest
 
 import granslepc
 from conftest import POINT_B, clean_env, mpirun, point_b_job, signal_one_rank
-from granslepc import batch, cli, discretization, finite_difference, job, petsc_env, validate
-from granslepc.baseflow import NoSteadyFlow
+from granslepc.jobs import runner, spec as job
+from granslepc.cli import commands
+from granslepc.numerics import discretization, finite_difference, petsc
+from granslepc import ranges
+from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.errors import InputError
 
 FLOWS = "[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2]\n"
 
 
 def test_choice_tables_are_the_library_s_and_the_command_line_s():
-    assert validate.CHOICES["method"] == discretization.METHODS
-    assert validate.CHOICES["order"] == finite_difference.ORDERS
-    assert validate.CHOICES["scalar"] == petsc_env.SCALARS
-    sub = next(a for a in cli.build_parser()._actions if a.dest == "command").choices["spectrum"]
+    assert ranges.CHOICES["method"] == discretization.METHODS
+    assert ranges.CHOICES["order"] == finite_difference.ORDERS
+    assert ranges.CHOICES["scalar"] == petsc.SCALARS
+    sub = next(a for a in commands.build_parser()._actions if a.dest == "command").choices["spectrum"]
     for dest in ("method", "order", "farfield", "grid"):
-        assert next(a for a in sub._actions if a.dest == dest).choices == validate.CHOICES[dest]
+        assert next(a for a in sub._actions if a.dest == dest).choices == ranges.CHOICES[dest]
 
 
 @pytest.mark.parametrize("text, message", [
@@ -69,7 +72,7 @@ def test_choice_tables_are_the_library_s_and_the_command_line_s():
 def test_job_file_values_pass_the_command_line_checks_and_exit_2(tmp_path, capsys, text, message):
     path, out = tmp_path / "job.toml", tmp_path / "out.h5"
     path.write_text(text)
-    assert cli.main(["sweep", str(path), "-o", str(out)]) == 2
+    assert commands.main(["sweep", str(path), "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"granslepc: error: {message}") and err.count("\n") == 1, err
     assert os.listdir(tmp_path) == ["job.toml"]
@@ -86,15 +89,15 @@ def test_a_grid_is_checked_before_it_is_allocated():
 
 
 def test_a_job_s_resolution_meets_the_same_memory_limit_as_the_command_line_s(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(validate, "machine_memory", lambda: 2.0 ** 30)   # limit: 0.8 GiB
+    monkeypatch.setattr(ranges, "machine_memory", lambda: 2.0 ** 30)   # limit: 0.8 GiB
     n = 40000   # FD order 8: 4 x 8 bytes x (10 n unknowns) x (4 x 25 + 1) = 1.204 GiB
     path = tmp_path / "job.toml"
     path.write_text(f"[solver]\nn = {n}\n" + FLOWS)
-    assert cli.main(["sweep", str(path), "-o", str(tmp_path / "out.h5")]) == 2
+    assert commands.main(["sweep", str(path), "-o", str(tmp_path / "out.h5")]) == 2
     from_job = capsys.readouterr().err
     assert f"[solver] n {n} (up to n = {n}) with method fd needs about 1.2 GiB, more than the limit of 0.8 GiB" \
         in from_job
-    assert cli.main(["spectrum", "--theta", "20", "--nu-wall", "0.1", "--k", "0.2", "--n", str(n)]) == 2
+    assert commands.main(["spectrum", "--theta", "20", "--nu-wall", "0.1", "--k", "0.2", "--n", str(n)]) == 2
     from_cli = capsys.readouterr().err
     assert f"--n {n} (up to n = {n}) with method fd needs about 1.2 GiB, more than the limit of 0.8 GiB" in from_cli
     path.write_text(f"[solver]\nn = {n // 2}\n" + FLOWS)   # 0.602 GiB: within the limit
@@ -110,16 +113,16 @@ def _two_flow_job(tmp_path):
 def test_a_sweep_whose_every_task_failed_exits_5_and_says_why(tmp_path, capsys, caplog, monkeypatch):
     def broken(job, task):
         raise RuntimeError(f"broken solver at nu_wall {task.params['nu_wall']:g}")
-    monkeypatch.setattr(batch, "_flow_of", broken)
+    monkeypatch.setattr(runner, "_flow_of", broken)
     out = tmp_path / "out.h5"
-    assert cli.main(["sweep", str(_two_flow_job(tmp_path)), "-o", str(out), "--quiet"]) == 5
+    assert commands.main(["sweep", str(_two_flow_job(tmp_path)), "-o", str(out), "--quiet"]) == 5
     err = capsys.readouterr().err
     assert "granslepc: error: every task of the sweep failed (2;" in err and str(out) in err
     warning = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
     assert warning == ["2 of 2 task(s) failed: RuntimeError: broken solver at nu_wall 0.05 | "
                        "RuntimeError: broken solver at nu_wall 0.06148"], warning
     assert out.exists() and not os.path.exists(str(out) + ".parts")
-    assert "5  sweep: every task failed" in cli.build_parser().format_help()
+    assert "5  sweep: every task failed" in commands.build_parser().format_help()
 
 
 def test_a_sweep_with_some_failures_exits_0_with_a_warning(tmp_path, caplog, monkeypatch):
@@ -127,8 +130,8 @@ def test_a_sweep_with_some_failures_exits_0_with_a_warning(tmp_path, caplog, mon
         if task.params["nu_wall"] == 0.05:
             raise RuntimeError("broken")
         raise NoSteadyFlow("outside")
-    monkeypatch.setattr(batch, "_flow_of", half)
-    assert cli.main(["sweep", str(_two_flow_job(tmp_path)), "-o", str(tmp_path / "o.h5"), "--quiet"]) == 0
+    monkeypatch.setattr(runner, "_flow_of", half)
+    assert commands.main(["sweep", str(_two_flow_job(tmp_path)), "-o", str(tmp_path / "o.h5"), "--quiet"]) == 0
     assert [r.getMessage() for r in caplog.records if r.levelname == "WARNING"] == \
         ["1 of 2 task(s) failed: RuntimeError: broken"]
 
@@ -180,7 +183,7 @@ def test_eigenmodes_refuses_what_is_not_a_flow():
 
 
 def test_the_memory_limit_holds_for_the_api_too(point_b, monkeypatch):
-    monkeypatch.setattr(validate, "machine_memory", lambda: 2.0 ** 30)
+    monkeypatch.setattr(ranges, "machine_memory", lambda: 2.0 ** 30)
     with pytest.raises(InputError, match=r"^n 40000 \(up to n = 40000\) with method fd needs about 1.2 GiB"):
         granslepc.eigenmodes(point_b, k=0.2, n=40000)
 
@@ -193,7 +196,7 @@ def test_the_memory_limit_holds_for_the_api_too(point_b, monkeypatch):
     (["--target", "0.1+"], "--target: an eigenvalue must be a number like -0.03+0.06i, got '0.1+'"),
 ])
 def test_every_command_line_message_names_its_option(capsys, args, message):
-    assert cli.main(["spectrum", "--theta", "20", "--nu-wall", "0.1", "--k", "0.2", *args]) == 2
+    assert commands.main(["spectrum", "--theta", "20", "--nu-wall", "0.1", "--k", "0.2", *args]) == 2
     assert capsys.readouterr().err == f"granslepc: error: {message}\n"
 
 
@@ -205,12 +208,12 @@ def _stderr_of(code):
 def test_no_numexpr_note_on_the_command_line_s_log():
     assert "NumExpr defaulting to" in _stderr_of("import logging; logging.basicConfig(level=logging.INFO); "
                                                  "import numexpr")   # the note this silences
-    err = _stderr_of("from granslepc import cli; cli._configure_logging(False); import logging, numexpr; "
+    err = _stderr_of("from granslepc.cli import commands as cli; cli._configure_logging(False); import logging, numexpr; "
                      "logging.getLogger('granslepc').info('ours')")
     assert "NumExpr" not in err and "granslepc[0] INFO granslepc: ours" in err
 
 
-FAIL = ("import sys; from mpi4py import MPI; from granslepc import cli; comm = MPI.COMM_WORLD; "
+FAIL = ("import sys; from mpi4py import MPI; from granslepc.cli import commands as cli; comm = MPI.COMM_WORLD; "
         "cli.COMMANDS['info'] = lambda a, p: 1 / 0 if comm.Get_rank() in {ranks} else comm.Barrier(); "
         "sys.exit(cli.main(['info']))")
 
@@ -254,7 +257,7 @@ def test_sigterm_to_one_rank_ends_the_mpi_sweep_and_resume_completes_it(tmp_path
                                      "--resume"), capture_output=True, text=True, env=clean_env(), timeout=600)
     assert resumed.returncode == 0, resumed.stderr
     assert f"{4 - len(records)} task(s) of 4 to run" in resumed.stderr
-    assert cli.main(["sweep", str(tmp_path / "job.toml"), "-o", str(whole), "--quiet"]) == 0
+    assert commands.main(["sweep", str(tmp_path / "job.toml"), "-o", str(whole), "--quiet"]) == 0
     a, b = (xr.open_dataset(p, engine="h5netcdf") for p in (out, whole))
     assert (a.status.values == 0).all() and (b.status.values == 0).all()
     np.testing.assert_allclose(a.sigma.values, b.sigma.values, rtol=1e-9)
@@ -274,4 +277,4 @@ def test_the_readme_s_exit_code_table_is_the_command_line_s():
     readme = open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "README.md")).read()
     table = readme[readme.index("| code | meaning |"):].split("\n\n", 1)[0]
     codes = [int(line.split("|")[1]) for line in table.splitlines()[2:]]
-    assert codes == sorted(cli.EXIT_CODES), codes
+    assert codes == sorted(commands.EXIT_CODES), codes

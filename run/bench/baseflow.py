@@ -2,15 +2,16 @@
 import sys
 import time
 
-from granslepc import atlas, inverse, sweep
-from granslepc.model import Material
+from granslepc.flows import atlas, inverse
+from granslepc import parallel
+from granslepc.physics.model import Material
 
-comm = sweep.world()
+comm = parallel.world()
 size, rank = (comm.Get_size(), comm.Get_rank()) if comm is not None else (1, 0)
 material = Material(e=0.6, phi=0.05)
 grid = atlas.Grid.spaced((16.0, 23.0), 8, (0.01, 0.5), 12)
 start = time.perf_counter()
-result = atlas.compute(material, grid, roots=False, mapper=sweep.mapper(comm, progress=False))
+result = atlas.compute(material, grid, roots=False, mapper=parallel.mapper(comm, progress=False))
 elapsed = time.perf_counter() - start
 if rank == 0:
     print(f"atlas {grid.shape[0]} x {grid.shape[1]} on {size} rank(s): {elapsed:.1f} s, "

@@ -10,13 +10,16 @@ Flows by (h, nubar) from the shipped guess table. Under mpirun the solves are di
 import sys
 import time
 
-from granslepc import critical, inverse, petsc_env, spectrum, threads
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.studies import critical
+from granslepc.flows import inverse
+from granslepc.numerics import petsc, threads
+from granslepc.stability import spectrum
+from granslepc.physics.model import Material
+from granslepc.stability.problem import StabilityProblem
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
-PETSc, SLEPc = petsc_env.import_petsc()
+PETSc, SLEPc = petsc.import_petsc()
 REAL = PETSc.ScalarType().dtype.kind != "c"
 RANK, SIZE = PETSc.COMM_WORLD.getRank(), PETSc.COMM_WORLD.getSize()
 CASES = {"dense-h16": (16.0, 0.3, 0.2), "stationary-h12.8": (12.8, 0.224, 0.27), "thick-h30": (30.0, 0.1, 0.2),

@@ -8,11 +8,13 @@ import sys
 
 import numpy as np
 
-from granslepc import baseflow, solver, spectrum, threads
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.flows import baseflow
+from granslepc.numerics import eigensolvers, threads
+from granslepc.stability import spectrum
+from granslepc.physics.model import Material
+from granslepc.stability.problem import StabilityProblem
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
 # (theta, nu0(0)) from inverse.solve, k, and the modes (from spectrum.dense pictures at n 200 and 300)
 FLOWS = {"B": ((21.27094330197979, 0.06148000864613681), 0.2, [0.0589806 + 0.0716661j]),          # h 12.8, 0.13
@@ -24,7 +26,7 @@ N_REF = 2250
 
 def sigma(setup, n, target):
     _, A, B, _ = setup.matrices(n)
-    values = solver.solve_sparse(A, B, 5, target=target, nev=1).values
+    values = eigensolvers.solve_sparse(A, B, 5, target=target, nev=1).values
     return complex(values[np.argmin(np.abs(values - target))])
 
 

@@ -10,13 +10,15 @@ import resource
 import sys
 import time
 
-from granslepc import baseflow, petsc_env, solver, spectrum, threads
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.flows import baseflow
+from granslepc.numerics import petsc, eigensolvers, threads
+from granslepc.stability import spectrum
+from granslepc.physics.model import Material
+from granslepc.stability.problem import StabilityProblem
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
-PETSc, SLEPc = petsc_env.import_petsc()
+PETSc, SLEPc = petsc.import_petsc()
 REAL = PETSc.ScalarType().dtype.kind != "c"
 RANK, SIZE = PETSc.COMM_WORLD.getRank(), PETSc.COMM_WORLD.getSize()
 FLOWS = {"B": (21.27094330197979, 0.06148000864613681, 0.2), "dense": (20.866163556744457, 0.09791107121857792, 0.3)}
@@ -39,7 +41,7 @@ def bench_solve(sizes):
     for n in sizes:
         _, A, B, _ = setup.matrices(n)
         start = time.perf_counter()
-        pairs = solver.solve_sparse(A, B, 5, target=SIGMA_B * (1 + 1e-4), nev=1, comm=PETSc.COMM_WORLD)
+        pairs = eigensolvers.solve_sparse(A, B, 5, target=SIGMA_B * (1 + 1e-4), nev=1, comm=PETSc.COMM_WORLD)
         elapsed = time.perf_counter() - start
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         say(f"solve n {n:6d} ({5 * n} unknowns, {SIZE} rank(s), {'real' if REAL else 'complex'} build): "

@@ -2,7 +2,7 @@
 modes at k = 0.2, and the most unstable one's growth rate split by mechanism. Run: .venv/bin/python
 run/examples/api.py (tests/test_api.py runs it)."""
 import granslepc
-from granslepc import mechanisms
+from granslepc.stability import mechanisms
 
 flow = granslepc.flow(h=12.8, nubar=0.13, e=0.6, phi=0.05)
 print(f"theta = {flow.theta_deg:.4f} deg, nu0(0) = {flow.nu_wall:.5f}, h = {flow.h:.3f}, nubar = {flow.nubar:.4f}")

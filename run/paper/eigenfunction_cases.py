@@ -21,12 +21,14 @@ import time
 
 from scipy.optimize import root
 
-from granslepc import baseflow, inverse, spectrum, threads
-from granslepc.baseflow import NoSteadyFlow
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.flows import baseflow, inverse
+from granslepc.stability import spectrum
+from granslepc.numerics import threads
+from granslepc.flows.baseflow import NoSteadyFlow
+from granslepc.physics.model import Material
+from granslepc.stability.problem import StabilityProblem
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
 CASES = {  # name: (h, nubar, wavenumbers); the paper's figures 7-9 and points B, C of figure 5
     "stationary (fig 7-8)": (8.0, 0.23, (0.2, 0.4, 0.6)),

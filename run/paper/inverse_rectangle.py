@@ -1,6 +1,6 @@
 """The inverse map (h, nubar) -> (theta, nu0(0)) over the rectangle of the paper's figures (h 1..30,
 nubar 0.02..0.4), from the atlas guess: per point the flow found or the no-steady-flow report, and the time.
-Points are split over MPI ranks (granslepc.sweep); each rank builds the guess atlas once.
+Points are split over MPI ranks (granslepc.parallel); each rank builds the guess atlas once.
 Usage: [mpirun -n N] python inverse_rectangle.py OUT.json [--e 0.6] [--phi 0.05]
 """
 import argparse
@@ -9,9 +9,10 @@ import time
 
 import numpy as np
 
-from granslepc import inverse, sweep
-from granslepc.baseflow import NoSteadyFlow
-from granslepc.model import Material
+from granslepc.flows import inverse
+from granslepc import parallel
+from granslepc.flows.baseflow import NoSteadyFlow
+from granslepc.physics.model import Material
 
 H = (1.5, 3.0, 6.0, 10.0, 15.0, 20.0, 25.0, 30.0)
 NUBAR = (0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4)
@@ -35,9 +36,9 @@ def main():
     p.add_argument("--phi", type=float, default=0.05)
     a = p.parse_args()
     material = Material(e=a.e, phi=a.phi)
-    comm = sweep.world()
+    comm = parallel.world()
     targets = [(h, nubar) for h in H for nubar in NUBAR]
-    rows = sweep.run(lambda t: invert(material, t), targets, comm, "inverse map")
+    rows = parallel.run(lambda t: invert(material, t), targets, comm, "inverse map")
     if comm is None or comm.Get_rank() == 0:
         with open(a.output, "w") as fh:
             json.dump({"e": a.e, "phi": a.phi, "points": rows}, fh, indent=1)

@@ -7,11 +7,13 @@ import json
 import sys
 import time
 
-from granslepc import baseflow, petsc_env, spectrum, threads
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.flows import baseflow
+from granslepc.numerics import petsc, threads
+from granslepc.stability import spectrum
+from granslepc.physics.model import Material
+from granslepc.stability.problem import StabilityProblem
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
 POINTS = {  # name: (theta, nu0(0), wavenumbers), from the inverse map (docs/inverse-map.md, tests/conftest.py)
     "stationary case h 8, nubar 0.23": (20.477163411318703, 0.10839567821185052, (0.2, 0.4, 0.6)),
@@ -26,7 +28,7 @@ POINTS = {  # name: (theta, nu0(0), wavenumbers), from the inverse map (docs/inv
 
 
 def main(out):
-    PETSc, _ = petsc_env.import_petsc()
+    PETSc, _ = petsc.import_petsc()
     real = PETSc.ScalarType().dtype.kind != "c"
     rows = []
     print("| point | k | sigma_c | rightmost isolated modes (sigma, kind, error) | n | s |\n|---|---|---|---|---|---|")

@@ -1,5 +1,5 @@
 """The marginal curve of the (h, nubar) plane (the paper's figure 4; e 0.6, phi 0.05) by continuation
-(granslepc.critical.follow): one critical search at H_START, then each of its margins followed up and down in
+(granslepc.studies.critical.follow): one critical search at H_START, then each of its margins followed up and down in
 h until the continuation is lost (where two margins meet, near the nose of the unstable region). Timed; the
 records go to OUT.json.
 
@@ -11,10 +11,11 @@ import logging
 import sys
 import time
 
-from granslepc import critical, threads
-from granslepc.model import Material
+from granslepc.studies import critical
+from granslepc.numerics import threads
+from granslepc.physics.model import Material
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
 UP = (10.0, 11.0, 12.8, 14.0, 16.0, 18.0, 21.0, 25.0, 30.0)
 DOWN = (8.5, 8.0, 7.5, 7.25, 7.0, 6.75, 6.5, 6.0, 5.0, 4.0, 3.0)

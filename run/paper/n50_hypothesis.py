@@ -5,7 +5,7 @@ condition d/dz = -k (eq 4.5) on a truncated domain.
 For each case, wavenumber, far-field condition ('paper': eq 4.5; 'exact': the package's decaying subspace) and
 domain z_max, the dense Chebyshev spectrum (N + 1 points, eqs 4.7-4.10, z_h = min(h, z_max / 4) as the package
 maps its grids) is computed at N = 40, 50, 60, 80, 100 twice: with the base-flow derivatives nu0', u0', u0'',
-T0', T0'' of the coefficients differentiated on the grid ('sampled', granslepc.sampled_derivatives) and with
+T0', T0'' of the coefficients differentiated on the grid ('sampled', granslepc.checks.sampled_derivatives) and with
 the exact ones ('exact', from the ODE right-hand sides). Trivial (|sigma| < 1e-8), infinite and far-field
 continuum eigenvalues are dropped. A real positive (stationary unstable) eigenvalue at N = 50 survives
 refinement when every other N has a real positive eigenvalue within sampled_derivatives.MATCH of it
@@ -22,11 +22,15 @@ import time
 
 import numpy as np
 
-from granslepc import baseflow, results, sampled_derivatives as sd, spectrum, threads
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.flows import baseflow
+from granslepc.io import results
+from granslepc.checks import sampled_derivatives as sd
+from granslepc.stability import spectrum
+from granslepc.numerics import threads
+from granslepc.physics.model import Material
+from granslepc.stability.problem import StabilityProblem
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
 log = logging.getLogger("n50_hypothesis")
 
@@ -321,7 +325,7 @@ HEADER = """# Hypothesis: the paper's stationary modes came from base-flow deriv
 
 `run/paper/n50_hypothesis.py` (e 0.6, phi 0.05, Table 1 f0, corrected equations). The coefficients of eqs
 (4.3)-(4.4) contain the base-flow derivatives nu0', u0', u0'', T0', T0'' (nothing higher):
-`granslepc/sampled_derivatives.py` derives them with these kept as inputs, and either takes them from the
+`granslepc/checks/sampled_derivatives.py` derives them with these kept as inputs, and either takes them from the
 ODE right-hand sides ("exact": the package's coefficients to round-off, `tests/test_sampled_derivatives.py`)
 or differentiates the sampled nu0, u0, T0 with the collocation matrices D1, D2 of the grid ("sampled").
 Dense Chebyshev collocation with N + 1 points (N = {ns}; the paper set-up also at {finer}) on [0, z_max]

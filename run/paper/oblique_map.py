@@ -11,15 +11,17 @@ import time
 
 import numpy as np
 
-from granslepc import inverse, oblique, petsc_env, threads
-from granslepc.dispersion import Problem
-from granslepc.model import Material
+from granslepc.flows import inverse
+from granslepc.studies import oblique
+from granslepc.numerics import petsc, threads
+from granslepc.studies.dispersion import Problem
+from granslepc.physics.model import Material
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
 
 def main(name, h, nubar, e, phi, kxs=None):
-    petsc_env.import_petsc("complex")
+    petsc.import_petsc("complex")
     start = time.time()
     flow = inverse.solve(Material(e=float(e), phi=float(phi)), float(h), float(nubar))
     kxs = [float(x) for x in kxs.split(",")] if kxs else [0.0, 0.02, 0.05, 0.1, 0.2, 0.3]

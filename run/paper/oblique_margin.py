@@ -17,11 +17,13 @@ import time
 import numpy as np
 from scipy.optimize import brentq
 
-from granslepc import inverse, oblique, petsc_env, threads
-from granslepc.dispersion import Problem
-from granslepc.model import Material
+from granslepc.flows import inverse
+from granslepc.studies import oblique
+from granslepc.numerics import petsc, threads
+from granslepc.studies.dispersion import Problem
+from granslepc.physics.model import Material
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
 KXS = np.linspace(0.0, 0.08, 5)
 K_MAX, NK = 0.5, 8
@@ -31,7 +33,7 @@ XTOL = 2e-4
 def main(h, stable, unstable, out="oblique-margin.json", k_min=0.04):
     ks = np.geomspace(float(k_min), K_MAX, NK)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
-    petsc_env.import_petsc("complex")
+    petsc.import_petsc("complex")
     material = Material(e=0.6, phi=0.05)
     evaluated = {}
 

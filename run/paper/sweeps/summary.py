@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import xarray as xr
 
-from granslepc import results
+from granslepc.io import results
 
 
 def summary(path: str) -> str:

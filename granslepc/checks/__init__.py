@@ -1,0 +1,1 @@
+"""Independent checks of the derivation (sampled derivatives of the operator)."""

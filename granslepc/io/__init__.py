@@ -1,0 +1,1 @@
+"""Result files (netCDF/HDF5, CF conventions, provenance) and plots."""

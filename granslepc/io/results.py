@@ -1,0 +1,559 @@
+"""HDF5 result files with full provenance, written atomically (temporary file, then rename) by rank 0."""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime
+import functools
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InputError
+from ..files import atomic_path, atomic_write
+
+
+def provenance(extra: dict | None = None) -> dict:
+    """granslepc/PETSc/SLEPc versions, scalar type, the command line, the creation time (UTC) and the git
+    commit of the package's checkout (where it is one)."""
+    out = {"granslepc_version": __version__, "command_line": " ".join(sys.argv), "python": sys.version.split()[0],
+           "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+    commit = git_commit()
+    if commit:
+        out["git_commit"] = commit
+    petsc = sys.modules.get("petsc4py.PETSc")
+    slepc = sys.modules.get("slepc4py.SLEPc")
+    if petsc is not None:
+        out["petsc_version"] = ".".join(map(str, petsc.Sys.getVersion()))
+        out["scalar_type"] = np.dtype(petsc.ScalarType).name
+    if slepc is not None:
+        out["slepc_version"] = ".".join(map(str, slepc.Sys.getVersion()))
+    out.update(extra or {})
+    return out
+
+
+SIGMA_UNITS = "sqrt(g/d)"
+MARGIN_KINDS = ("propagating", "stationary", "continuum")   # a margin's kind (critical), flagged 0, 1, 2 in files
+SPECTRUM_TITLE, ATLAS_TITLE, SWEEP_TITLE, MODE_TITLE = ("granslepc spectrum", "granslepc atlas", "granslepc sweep",
+                                                        "granslepc mode")
+
+
+@functools.lru_cache(maxsize=None)
+def git_commit() -> str | None:
+    """HEAD of the git checkout holding this package ('+dirty' with local changes), or None."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        head = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty else "")
+
+
+def open(path: str, group: str | None = None):  # noqa: A001 (granslepc.io.results.open, as the issue names it)
+    """Any granslepc result file (spectrum, atlas, sweep, mode) as an xarray Dataset (engine h5netcdf);
+    `group`: a sub-group of a spectrum file (eigenfunctions, baseflow, rejected) or of an atlas (profiles)."""
+    import builtins
+
+    import xarray as xr
+    if not os.path.isfile(path):
+        raise InputError(f"result file {path!r} does not exist")
+    with builtins.open(path, "rb") as fh:
+        if fh.read(8) != b"\x89HDF\r\n\x1a\n":
+            raise InputError(f"{path!r} is not an HDF5 file")
+    return xr.open_dataset(path, engine="h5netcdf", group=group)
+
+
+PARTS = {"real": "real", "imag": "imaginary"}
+
+
+def cf_variables(data: dict) -> dict:
+    """xarray variables {name: (dims, values, attrs)} made CF-complete: numeric variables without units get
+    units "1" (dimensionless, flags, counts), and each complex variable is followed by its real and imaginary
+    parts NAME_real, NAME_imag (netCDF-C readers, e.g. netCDF4 and ncdump, do not see HDF5 complex types)."""
+    out = {}
+    for name, (dims, values, attrs) in data.items():
+        kind = np.asarray(values).dtype.kind
+        if "units" not in attrs and kind in "biufc":
+            attrs = {"units": "1", **attrs}
+        out[name] = (dims, values, attrs)
+        if kind == "c":
+            for part in ("real", "imag"):
+                long_name = f"{PARTS[part]} part of {attrs.get('long_name', name)}"
+                out[f"{name}_{part}"] = (dims, getattr(np.asarray(values), part), {**attrs, "long_name": long_name})
+    return out
+
+
+def finite(value, digits: int | None = None):
+    """`value` (nested dicts, lists, tuples) with non-finite floats as None, for JSON (which has no NaN or
+    infinity); floats rounded to `digits` significant digits where given."""
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return None
+        return value if digits is None else float(f"{value:.{digits}g}")
+    if isinstance(value, dict):
+        return {key: finite(item, digits) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite(item, digits) for item in value]
+    return value
+
+
+def _attrs(group, values: dict):
+    """Attributes; dicts, lists and tuples as JSON; None left out."""
+    for key, value in values.items():
+        if value is not None:
+            group.attrs[key] = json.dumps(value) if isinstance(value, (dict, list, tuple)) else value
+
+
+@contextlib.contextmanager
+def _atomic(path: str):
+    """An h5py.File on a temporary name, renamed to `path` only when the block completes without error."""
+    import h5py
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as fh:
+            yield fh
+
+
+def write_spectrum(path: str, spectrum, params: dict) -> None:
+    """Modes (eigenvalue, error, kind, eigenfunctions), the rejected eigenvalues, the continuous spectrum, base-flow
+    profiles on the grid, parameters and provenance. z and mode are dimension scales."""
+    from ..stability.spectrum import FIELD_NAMES, KINDS
+    flow = spectrum.problem.baseflow
+    z = spectrum.disc.z
+    modes = spectrum.modes
+    with _atomic(path) as fh:
+        _attrs(fh, provenance({"title": SPECTRUM_TITLE, **params, **dataclasses.asdict(flow.material),
+                               **flow.summary(), **{f"solver_{k}": v for k, v in spectrum.info.items()}}))
+        zs = fh.create_dataset("z", data=z)
+        zs.attrs.update({"units": "d", "long_name": "height above the plane (grain diameters)"})
+        zs.make_scale("z")
+        ms = fh.create_dataset("mode", data=np.arange(len(modes)))
+        ms.attrs.update({"long_name": "mode index, rightmost first", "units": "1"})
+        ms.make_scale("mode")
+        def table(group, entries: dict, scales):
+            """Datasets {name: (values, long_name, units)} over the dimension scales, complex ones with parts."""
+            rows = {name: (None, data, {"long_name": long_name, "units": units})
+                    for name, (data, long_name, units) in entries.items()}
+            for name, (_, data, attrs) in cf_variables(rows).items():
+                ds = group.create_dataset(name, data=data)
+                ds.attrs.update(attrs)
+                for axis, scale in enumerate(scales):
+                    ds.dims[axis].attach_scale(scale)
+
+        table(fh, {"eigenvalues": (np.array([m.sigma for m in modes], dtype=complex),
+                                   "sigma, Im >= 0 (its conjugate is the mirror mode)", SIGMA_UNITS),
+                   "eigenvalue_error": (np.array([m.error for m in modes]), "|sigma(n) - sigma(n/1.5)|", SIGMA_UNITS),
+                   "residual": (np.array([m.residual for m in modes]), "relative residual", "1"),
+                   "kind": (np.array([KINDS.index(m.kind) for m in modes], dtype=np.int8), "mode kind", "1"),
+                   "physical": (np.array([m.physical for m in modes], dtype=np.int8), "kind == physical (1) or not (0)",
+                                "1")}, [ms])
+        fh["kind"].attrs.update(_flags(KINDS))
+        table(fh.create_group("eigenfunctions"),
+              {name: (np.array([m.fields[i] for m in modes], dtype=complex).reshape(len(modes), z.size),
+                      f"{name}^(z), normalised to max |velocity| = 1", "1") for i, name in enumerate(FIELD_NAMES)},
+              [ms, zs])
+        rejected = fh.create_group("rejected")
+        rs = rejected.create_dataset("eigenvalue", data=np.arange(len(spectrum.rejected)))
+        rs.attrs.update({"long_name": "index of a rejected eigenvalue", "units": "1"})
+        rs.make_scale("eigenvalue")
+        table(rejected, {"sigma": (np.array([m.sigma for m in spectrum.rejected], dtype=complex), "rejected eigenvalue",
+                                   SIGMA_UNITS),
+                         "error": (np.array([m.error for m in spectrum.rejected]), "|sigma(n) - sigma(n/1.5)|",
+                                   SIGMA_UNITS),
+                         "kind": (np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8), "kind",
+                                  "1"),
+                         "n": (np.array([m.n for m in spectrum.rejected], dtype=np.int64), "resolution", "1")}, [rs])
+        rejected["kind"].attrs.update(_flags(KINDS))
+        fh.attrs["continuum_segment"] = np.array(spectrum.info["continuum"])
+        fh.attrs["continuum_curve_real"] = spectrum.continuum.real
+        fh.attrs["continuum_curve_imag"] = spectrum.continuum.imag
+        base = fh.create_group("baseflow")
+        for key, value in flow.profiles(z).items():
+            if key != "z":
+                base[key] = value
+                base[key].attrs.update({"long_name": f"base flow {key}(z)", "units": BASE_UNITS.get(key, "1")})
+                base[key].dims[0].attach_scale(zs)
+
+
+BASE_UNITS = {"nu0": "1", "u0": "sqrt(g d)", "T0": "g d", "dT0": "g", "dnu0": "1/d", "du0": "sqrt(g/d)",
+              "d2T0": "g/d"}
+
+
+def _flags(names) -> dict:
+    """CF flag attributes of an int8 code over `names`."""
+    return {"flag_values": np.arange(len(names), dtype=np.int8),
+            "flag_meanings": " ".join(str(n).replace(" ", "_") for n in names)}
+
+
+ATLAS_UNITS = {"h": ("d", "flow thickness (1 % of the maximum density)"), "nubar": ("1", "mean density over [0, h]"),
+               "u_slip": ("sqrt(g d)", "slip velocity u0(0)"), "T_wall": ("g d", "temperature at the plane T0(0)"),
+               "nu_max": ("1", "maximum density"), "z_nu_max": ("d", "height of the maximum density"),
+               "dnu_wall": ("1/d", "density gradient at the plane dnu0/dz(0)")}
+
+
+def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
+    """One dataset per quantity over the (theta_deg, nu_wall) grid with dimension scales; status as CF flags;
+    the existence range, the inverted boundary (over boundary_point, boundary_column) and the figure-3
+    profiles (group profiles: over profile and z); parameters and provenance as attributes."""
+    from ..flows.atlas import STATUS
+    with _atomic(path) as fh:
+        _attrs(fh, provenance({"title": ATLAS_TITLE, **params, **dataclasses.asdict(atlas.material), "rtol": atlas.rtol,
+                               **{k: v for k, v in atlas.summary().items() if k != "inverted_boundary"}}))
+
+        def scale(group, name, values, units, long_name):
+            ds = group.create_dataset(name, data=np.asarray(values))
+            ds.attrs.update({"units": units, "long_name": long_name})
+            ds.make_scale(name)
+            return ds
+
+        theta = scale(fh, "theta_deg", atlas.grid.theta_deg, "degree", "inclination")
+        nu = scale(fh, "nu_wall", atlas.grid.nu_wall, "1", "density at the plane nu0(0)")
+        data = {"status": (atlas.status.astype(np.int8), "1", "steady flow found (flow) or why not"),
+                "inverted": (atlas.inverted.astype(np.int8), "1", "density profile inverted (1) or not (0)"),
+                **{name: (value, *ATLAS_UNITS[name]) for name, value in atlas.table.items()}}
+        for name, (value, units, long_name) in data.items():
+            ds = fh.create_dataset(name, data=value)
+            ds.attrs.update({"units": units, "long_name": long_name})
+            ds.dims[0].attach_scale(theta)
+            ds.dims[1].attach_scale(nu)
+        fh["status"].attrs.update(_flags(STATUS))
+        boundary = np.array(atlas.boundary or [], float).reshape(-1, 4)
+        point = scale(fh, "boundary_point", np.arange(boundary.shape[0]), "1", "point of the inverted boundary")
+        column = scale(fh, "boundary_column", np.arange(4), "1", "0: theta_deg, 1: nu_wall, 2: h, 3: nubar")
+        ds = fh.create_dataset("inverted_boundary", data=boundary)
+        ds.attrs.update({"units": "degree, 1, d, 1 by column", "long_name": "boundary of inverted density profiles",
+                         "columns": json.dumps(["theta_deg", "nu_wall", "h", "nubar"])})
+        ds.dims[0].attach_scale(point)
+        ds.dims[1].attach_scale(column)
+        fh.attrs["failures"] = json.dumps(finite(atlas.failures))
+        if profiles is not None:
+            g = fh.create_group("profiles")
+            g.attrs.update({"theta_deg": profiles["theta_deg"], "long_name": "figure-3 profiles at one angle"})
+            z = scale(g, "z", profiles["z"], "d", "height above the plane")
+            index = scale(g, "profile", np.arange(len(profiles["h"])), "1", "profile index")
+            for key, units, long_name in (("nu_wall", "1", "density at the plane"), ("h", "d", "flow thickness"),
+                                          ("nubar", "1", "mean density")):
+                ds = g.create_dataset(f"profile_{key}", data=profiles[key])
+                ds.attrs.update({"units": units, "long_name": long_name})
+                ds.dims[0].attach_scale(index)
+            for key in ("nu0", "u0", "T0"):
+                ds = g.create_dataset(key, data=profiles[key])
+                ds.attrs.update({"units": BASE_UNITS[key], "long_name": f"base flow {key}(z)"})
+                ds.dims[0].attach_scale(index)
+                ds.dims[1].attach_scale(z)
+
+
+def write_sweep(path: str, job, records: dict, params: dict) -> None:
+    """A sweep's results as one netCDF4-style HDF5 file that xarray opens directly
+    (``xarray.open_dataset(path, engine="h5netcdf")``): sigma (complex), error, kind and n over the flow grid
+    (h, nubar or theta, nu_wall), k and mode; the flows, the most dangerous modes, per-task status and
+    message; the critical searches over h_critical (and crossing); the job file, versions and parameters as
+    attributes. Written atomically (temporary name, then rename)."""
+    import xarray as xr
+    from ..jobs.runner import STATUS
+    from ..stability.spectrum import KINDS
+    data, coords = {}, {}
+    attrs = {"title": SWEEP_TITLE, "job_toml": job.text,
+             "task_seconds": json.dumps({str(i): r.get("seconds") for i, r in sorted(records.items())}), "status_codes": " ".join(s.replace(" ", "_") for s in STATUS),
+             "conventions_note": "sigma: growth rate + i frequency of exp(sigma t + i k y); Im >= 0 (the conjugate "
+                                 "is the mirror mode)",
+             **{k: (json.dumps(v) if isinstance(v, (dict, list, tuple)) or v is None else v)
+                for k, v in provenance({**params, **dataclasses.asdict(job.material), **job.solver,
+                                        **dataclasses.asdict(job.problem)}).items()}}
+    flow_tasks = [t for t in job.tasks if t.kind == "flow"]
+    if job.grid is not None:
+        (a, xs), (b, ys) = job.grid
+        dims = (a, b)
+        shape = (len(xs), len(ys))
+        coords.update({a: (a, xs, _flow_attrs(a)), b: (b, ys, _flow_attrs(b)),
+                       "k": ("k", job.k, {"units": "1/d", "long_name": "transverse wavenumber"}),
+                       "mode": ("mode", np.arange(job.nev), {"long_name": "mode index, rightmost first"})})
+        # oblique jobs: a kx axis before k (modes exp(sigma t + i kx x + i k y))
+        axes, per_flow = (("k", "mode"), (len(job.k), job.nev)) if job.kx is None else \
+            (("kx", "k", "mode"), (len(job.kx), len(job.k), job.nev))
+        if job.kx is not None:
+            coords["kx"] = ("kx", job.kx, {"units": "1/d", "long_name": "streamwise wavenumber"})
+        sigma = np.full(shape + per_flow, np.nan + 1j * np.nan)
+        error = np.full(shape + per_flow, np.nan)
+        kind = np.full(shape + per_flow, -1, dtype=np.int8)
+        n = np.zeros(shape + per_flow, dtype=np.int32)
+        status, message = _statuses(flow_tasks, records, shape)
+        flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
+        best = {name: np.full(shape, np.nan) for name in ("kx_max", "k_max", "growth_max", "frequency_max",
+                                                          "k_max_transverse", "growth_max_transverse",
+                                                          "frequency_max_transverse")}
+        for t in flow_tasks:
+            at = tuple(t.params["at"])
+            r = records.get(t.index, {})
+            if "flow" in r:
+                f = r["flow"]
+                for key, name in (("theta_deg", "theta_deg"), ("nu_wall", "nu_wall_value"), ("h", "h_value"),
+                                  ("nubar", "nubar_value")):
+                    flow_values[name][at] = f[key]
+            if "sigma" in r:
+                pairs = np.array(r["sigma"], dtype=float).reshape(per_flow + (2,))
+                sigma[at] = pairs[..., 0] + 1j * pairs[..., 1]
+                error[at] = np.array([np.nan if v is None else v for v in r["error"]]).reshape(per_flow)
+                kind[at] = np.array(r["mode_kind"]).reshape(per_flow)
+                n[at] = np.array(r["n"]).reshape(per_flow)
+                md = r["most_dangerous"]
+                for key, name in (("kx", "kx_max"), ("k", "k_max"), ("re", "growth_max"), ("im", "frequency_max")):
+                    best[name][at] = np.nan if md.get(key, 0.0) is None else md.get(key, 0.0)
+                    if key != "kx" and md.get("transverse"):   # oblique jobs: the kx = 0 optimum beside it
+                        value = md["transverse"].get(key)
+                        best[f"{name}_transverse"][at] = np.nan if value is None else value
+        full = dims + axes
+        data["sigma"] = (full, sigma, {"units": SIGMA_UNITS, "long_name": "eigenvalue: growth rate + i frequency"})
+        data["error"] = (full, error, {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)|"})
+        data["kind"] = (full, kind, {"long_name": "mode kind (-1: no mode)", "flag_values": np.arange(-1, len(KINDS), dtype=np.int8),
+                                     "flag_meanings": "none " + " ".join(KINDS)})
+        data["n"] = (full, n, {"long_name": "grid points of the mode's final resolution", "units": "1"})
+        data["status"] = (dims, status, {"long_name": "task status (-1: not run)",
+                                         "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
+                                         "flag_meanings": "missing " + " ".join(s.replace(" ", "_") for s in STATUS)})
+        data["message"] = (dims, message.astype(str), {"long_name": "why a task is not done"})
+        units = {"theta_deg": "degree", "nu_wall_value": "1", "h_value": "d", "nubar_value": "1"}
+        for name, values in flow_values.items():
+            data[name] = (dims, values, {"units": units[name], "long_name": f"base flow {name.replace('_value', '')}"})
+        data["k_max"] = (dims, best["k_max"], {"units": "1/d", "long_name": "k of the most dangerous mode"})
+        if job.kx is not None:
+            data["kx_max"] = (dims, best["kx_max"], {"units": "1/d", "long_name": "kx of the most dangerous mode"})
+        data["growth_max"] = (dims, best["growth_max"], {"units": SIGMA_UNITS,
+                                                       "long_name": "max Re sigma over k (and kx)"})
+        data["frequency_max"] = (dims, best["frequency_max"], {"units": SIGMA_UNITS,
+                                                             "long_name": "Im sigma of the most dangerous mode"})
+        if job.kx is not None:
+            for name, units, long_name in (("k_max", "1/d", "k of the most dangerous transverse mode"),
+                                           ("growth_max", SIGMA_UNITS, "max Re sigma over k at kx = 0"),
+                                           ("frequency_max", SIGMA_UNITS,
+                                            "Im sigma of the most dangerous transverse mode")):
+                data[f"{name}_transverse"] = (dims, best[f"{name}_transverse"], {"units": units,
+                                                                                 "long_name": long_name})
+    crit_tasks = [t for t in job.tasks if t.kind == "critical"]
+    if crit_tasks:
+        hs = np.array([t.params["h"] for t in crit_tasks])
+        crossings = max([len((records.get(t.index) or {}).get("marginal") or []) for t in crit_tasks] + [1])
+        coords["h_critical"] = ("h_critical", hs, {"units": "d", "long_name": "thickness of the critical search"})
+        coords["crossing"] = ("crossing", np.arange(crossings), {"long_name": "marginal point index, by nubar"})
+        fields = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree", "marginal inclination"),
+                  "nu_wall": ("1", "marginal wall density"), "k_c": ("1/d", "critical wavenumber"),
+                  "lambda_c": ("d", "critical wavelength 2 pi / k_c"),
+                  "sigma_im": (SIGMA_UNITS, "frequency of the marginal mode")}
+        values = {name: np.full((hs.size, crossings), np.nan) for name in fields}
+        stationary = np.full((hs.size, crossings), -1, dtype=np.int8)
+        stable_below = np.full((hs.size, crossings), -1, dtype=np.int8)
+        verdict = np.full(hs.size, "missing", dtype=object)
+        cstatus, cmessage = _statuses(crit_tasks, records, hs.shape)
+        for i, t in enumerate(crit_tasks):
+            r = records.get(t.index)
+            if r is None:
+                continue
+            verdict[i] = r.get("verdict", r["status"])
+            for j, m in enumerate(r.get("marginal") or []):
+                for name in fields:
+                    values[name][i, j] = m[name]
+                stationary[i, j] = MARGIN_KINDS.index(m["kind"])
+                stable_below[i, j] = m["stable_side"] == "below"
+        for name, (unit, long_name) in fields.items():
+            data[f"marginal_{name}"] = (("h_critical", "crossing"), values[name], {"units": unit, "long_name": long_name})
+        data["marginal_stationary"] = (("h_critical", "crossing"), stationary,
+                                       {"long_name": "marginal mode stationary (1), propagating (0) or merging "
+                                                     "into the continuum at sigma -> 0 (2); -1: none",
+                                        "flag_values": np.arange(-1, len(MARGIN_KINDS), dtype=np.int8),
+                                        "flag_meanings": "none " + " ".join(MARGIN_KINDS)})
+        data["marginal_stable_below"] = (("h_critical", "crossing"), stable_below,
+                                         {"long_name": "flows stable below (1) or above (0) the marginal nubar; -1: none",
+                                          "flag_values": np.array([-1, 0, 1], dtype=np.int8),
+                                          "flag_meanings": "none stable_above stable_below"})
+        data["verdict"] = (("h_critical",), verdict.astype(str),
+                           {"long_name": "marginal | stable | unstable | jump | no steady flow | no physical mode"})
+        data["critical_status"] = (("h_critical",), cstatus, {"long_name": "task status (-1: not run)",
+                                                              "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
+                                                              "flag_meanings": "missing " + " ".join(
+                                                                  s.replace(" ", "_") for s in STATUS)})
+        data["critical_message"] = (("h_critical",), cmessage.astype(str), {"long_name": "why a task is not done"})
+        data["critical_scan"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("scan")
+                                                 for t in crit_tasks}), {"long_name": "every flow evaluated (JSON)"})
+        data["critical_through"] = ((), json.dumps({str(t.params["h"]): [m.get("through") for m in
+                                                                         (records.get(t.index) or {}).get("marginal")
+                                                                         or []] for t in crit_tasks}),
+                                    {"long_name": "per margin of kind continuum (or found through a jump): the "
+                                                  "mode followed through the jump (JSON)"})
+        data["critical_jumps"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("jumps")
+                                                  for t in crit_tasks}),
+                                  {"long_name": "sign changes of max_k Re sigma that are jumps between mode branches "
+                                                "(no marginal point; JSON)"})
+    follow_tasks = [t for t in job.tasks if t.kind == "follow"]
+    if follow_tasks:
+        _curves(data, coords, job, follow_tasks, records)
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in cf_variables(data).items()},
+                    coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
+    atomic_write(path, _netcdf_image(ds))
+
+
+def _netcdf_image(ds) -> bytes:
+    """The bytes of `ds` as a netCDF4-style HDF5 file, built in memory: the file is then written by plain
+    Python (a full disk is an OSError naming the file, not a failure inside HDF5, which crashes at exit)."""
+    import io
+
+    import h5netcdf
+    from xarray.backends import H5NetCDFStore
+    image = io.BytesIO()
+    with h5netcdf.File(image, "w", invalid_netcdf=True) as fh:
+        ds.dump_to_store(H5NetCDFStore(fh))
+    return image.getvalue()
+
+
+CURVE_FIELDS = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree", "marginal inclination"),
+                "nu_wall": ("1", "marginal wall density"), "k_c": ("1/d", "critical wavenumber"),
+                "lambda_c": ("d", "critical wavelength 2 pi / k_c"),
+                "sigma_im": (SIGMA_UNITS, "frequency of the marginal mode")}
+
+
+def _curves(data, coords, job, tasks, records):
+    """The [marginal] branches (critical.follow) over (margin, h_curve): h_curve holds the job's h and every
+    h a branch reached (its halved steps included); NaN where a branch did not reach an h."""
+    from ..jobs.runner import STATUS
+    reached = [r for t in tasks for r in (records.get(t.index) or {}).get("curve", []) if "lost" not in r]
+    hs = np.array(sorted(set(job.marginal_h) | {s["h"] for s in job.marginal_starts} | {r["h"] for r in reached}))
+    shape = (len(job.marginal_starts), hs.size)
+    coords["margin"] = ("margin", np.arange(shape[0]), {"long_name": "index of the [marginal] start"})
+    coords["h_curve"] = ("h_curve", hs, {"units": "d", "long_name": "thickness along the marginal curve"})
+    coords["direction"] = ("direction", np.array(["up", "down"]), {"long_name": "followed towards larger or "
+                                                                                "smaller h"})
+    values = {name: np.full(shape, np.nan) for name in CURVE_FIELDS}
+    stationary = np.full(shape, -1, dtype=np.int8)
+    evaluations = np.zeros(shape, dtype=np.int32)
+    overtaken = {key: np.full(shape, np.nan) for key in ("k", "re", "im")}   # NaN: not checked or none
+    status, message = _statuses(tasks, records, (shape[0], 2))
+    present = {tuple(t.params["at"]) for t in tasks}
+    for at in np.ndindex(shape[0], 2):
+        if at not in present:
+            message[at] = "no task: no h of the list on that side of the start"
+    lost_h = np.full((shape[0], 2), np.nan)
+    for t in tasks:
+        i, j = t.params["at"]
+        for r in (records.get(t.index) or {}).get("curve", []):
+            if "lost" in r:
+                lost_h[i, j] = r["h"]
+                continue
+            at = (i, int(np.searchsorted(hs, r["h"])))
+            for name in CURVE_FIELDS:
+                values[name][at] = r[name]
+            stationary[at] = r["kind"] == "stationary"
+            evaluations[at] = r["evaluations"]
+            for key in overtaken:
+                overtaken[key][at] = (r.get("overtaken") or {}).get(key, np.nan)
+    dims = ("margin", "h_curve")
+    for name, (unit, long_name) in CURVE_FIELDS.items():
+        data[f"curve_{name}"] = (dims, values[name], {"units": unit, "long_name": long_name})
+    data["curve_stationary"] = (dims, stationary, {"long_name": "marginal mode stationary (1) or propagating (0); "
+                                                                "-1: not reached",
+                                                   "flag_values": np.array([-1, 0, 1], dtype=np.int8),
+                                                   "flag_meanings": "none propagating stationary"})
+    data["curve_evaluations"] = (dims, evaluations, {"units": "1", "long_name": "flows evaluated for the secant "
+                                                                                "in nubar (0: not reached)"})
+    for key, unit, long_name in (("k", "1/d", "wavenumber"), ("re", SIGMA_UNITS, "growth rate"),
+                                 ("im", SIGMA_UNITS, "frequency")):
+        data[f"curve_overtaken_{key}"] = (dims, overtaken[key], {"units": unit, "long_name": (
+            f"{long_name} of another mode unstable at the margin's flow ([marginal] check; NaN: none or not "
+            "checked)")})
+    data["curve_checked"] = ((), np.int8(job.marginal_check), {"long_name": "1: each margin checked for other "
+                                                                           "unstable modes ([marginal] check)"})
+    for key, unit in (("h", "d"), ("nubar", "1"), ("k_c", "1/d")):
+        data[f"curve_start_{key}"] = (("margin",), np.array([s[key] for s in job.marginal_starts]),
+                                      {"units": unit, "long_name": f"{key} of the start (an approximate margin)"})
+    data["curve_lost_h"] = (("margin", "direction"), lost_h, {"units": "d", "long_name": "thickness where the "
+                                                                                        "continuation was lost (NaN: "
+                                                                                        "not lost)"})
+    data["curve_status"] = (("margin", "direction"), status, {"long_name": "task status (-1: not run or no task)",
+                                                              "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
+                                                              "flag_meanings": "missing " + " ".join(
+                                                                  s.replace(" ", "_") for s in STATUS)})
+    data["curve_message"] = (("margin", "direction"), message.astype(str), {"long_name": "why the branch stopped"})
+
+
+def _statuses(tasks, records, shape):
+    """(status code, message) arrays of `shape` at each task's grid position ("at"); -1: never run."""
+    from ..jobs.runner import STATUS
+    status = np.full(shape, -1, dtype=np.int8)
+    message = np.full(shape, "missing: not run", dtype=object)
+    for t in tasks:
+        r = records.get(t.index)
+        if r is not None:
+            at = tuple(t.params["at"])
+            status[at], message[at] = STATUS.index(r["status"]), r.get("message", "")
+    return status, message
+
+
+def _flow_attrs(name):
+    return {"h": {"units": "d", "long_name": "flow thickness (1 % of the maximum density)"},
+            "nubar": {"units": "1", "long_name": "mean solid fraction over [0, h]"},
+            "theta": {"units": "degree", "long_name": "inclination"},
+            "nu_wall": {"units": "1", "long_name": "solid fraction at the plane nu0(0)"}}[name]
+
+
+def write_mode(path: str, mode, params: dict) -> None:
+    """One mode (eigenmode.Eigenmode) as a netCDF4-style HDF5 file that xarray opens directly: the normalised
+    eigenfunctions over z, the perturbed fields over (t, y, z_flow), mu and the free surface over (t, y), the
+    base flow, the mechanism shares over `mechanism`, the spectrum it was picked from over `eigenvalue`, the
+    statements (JSON) and provenance. Written atomically."""
+    import xarray as xr
+    from ..stability.perturbation import AMPLITUDE, SURFACE_LEVEL
+    from ..stability.spectrum import FIELD_NAMES, KINDS
+    flow, problem, m = mode.problem.baseflow, mode.problem, mode.mode
+    length = {"units": "d"}
+    coords = {"z": ("z", mode.z, {**length, "long_name": "height above the plane (the grid)"}),
+              "z_flow": ("z_flow", mode.z_flow, {**length, "long_name": "height above the plane, z <= 2 h"}),
+              "y": ("y", mode.y, {**length, "long_name": "transverse coordinate"}),
+              "t": ("t", mode.t, {"units": "sqrt(d/g)", "long_name": "time (one period, or one e-folding time "
+                                                                     "of a stationary mode)"}),
+              "mechanism": ("mechanism", np.array(list(mode.split.shares), dtype=object),
+                            {"long_name": "physical term of the linearised equations (docs/mechanisms.md)"})}
+    data = {}
+    for i, name in enumerate(FIELD_NAMES):
+        data[f"{name}_hat"] = (("z",), mode.X[i], {"units": "1", "long_name": f"eigenfunction {name}^(z), "
+                                                   "max |w^| = 1, w^ real positive there"})
+        data[f"{name}1"] = (("t", "y", "z_flow"), mode.fields[i],
+                            {"units": "1", "long_name": f"perturbation Re[{name}^(z) exp(sigma t + i k y)]"})
+    for key, value in flow.profiles(mode.z).items():
+        if key != "z":
+            data[f"base_{key}"] = (("z",), value, {"units": BASE_UNITS.get(key, "1"), "long_name": f"base flow {key}(z)"})
+    sigma_units = {"units": SIGMA_UNITS}
+    share = np.array(list(mode.split.shares.values()), dtype=complex)
+    data.update({
+        "sigma": ((), complex(m.sigma), {**sigma_units, "long_name": "growth rate + i frequency, Im >= 0"}),
+        "sigma_error": ((), m.error, {**sigma_units, "long_name": "|sigma(n) - sigma(n/1.5)|"}),
+        "mu": (("t", "y"), mode.mu, {**length, "long_name": "depth-integrated density perturbation"}),
+        "free_surface": (("t", "y"), mode.surface, {**length, "long_name": f"height where nu0 + eps nu1 = "
+                                                    f"{SURFACE_LEVEL:g} max nu0"}),
+        "share": (("mechanism",), share, {**sigma_units, "long_name": "share of sigma: y^H A_t x / y^H B x"}),
+        "spectrum_sigma": (("eigenvalue",), np.array([s.sigma for s in mode.spectrum.modes + mode.spectrum.rejected],
+                                                     dtype=complex), {**sigma_units, "long_name": "eigenvalues met"}),
+        "spectrum_kind": (("eigenvalue",), np.array([KINDS.index(s.kind) for s in mode.spectrum.modes
+                                                     + mode.spectrum.rejected], dtype=np.int8),
+                          {"long_name": "kind", **_flags(KINDS)})})
+    info = {"k": problem.k, "which": mode.which, "n": m.n, "kind": m.kind, "eps": mode.eps,
+            "eps_rule": f"max |eps nu1| = {AMPLITUDE:g} max nu0", "surface0": mode.surface0,
+            "drift_velocity": mode.statements["drift_velocity"], "shares_closure": mode.split.closure,
+            "sigma_left": [mode.split.pair.sigma_left.real, mode.split.pair.sigma_left.imag],
+            "continuum_segment": mode.spectrum.info["continuum"],
+            "continuum_curve_real": mode.spectrum.continuum.real.tolist(),
+            "continuum_curve_imag": mode.spectrum.continuum.imag.tolist(),
+            **dataclasses.asdict(flow.material), **flow.summary(),
+            **{f"solver_{k}": v for k, v in mode.spectrum.info.items()}, **params}
+    attrs = {"title": MODE_TITLE, "statements": json.dumps(finite(mode.statements)),
+             **{k: (json.dumps(finite(v)) if isinstance(v, (dict, list, tuple)) or v is None else v)
+                for k, v in provenance(info).items()}}
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in cf_variables(data).items()},
+                    coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)

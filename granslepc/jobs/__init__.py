@@ -1,0 +1,1 @@
+"""Sweep jobs: the job file, the journaled runner and its records."""

@@ -1,0 +1,296 @@
+"""Sweep job files (TOML, read with tomllib: data only, no code): what `granslepc sweep JOB.toml` computes.
+
+```toml
+[material]            # optional: the paper's defaults (e 0.6, phi 0.05)
+e = 0.6
+phi = 0.05
+[flows]               # a grid of h x nubar, or of theta x nu_wall (degrees, wall density)
+h = [10.0, 12.8]
+nubar = [0.10, 0.13, 0.16]
+[modes]
+k = [0.1, 0.2, 0.3]   # or {min = 0.05, max = 0.6, n = 12}
+nev = 2
+kx = [0.0, 0.05]      # optional: oblique modes (increasing from 0; complex PETSc build, chosen by itself)
+[critical]            # optional: marginal points along each thickness (figures 4 and 6)
+h = [6.0, 8.0, 12.8]
+nubar_window = [0.02, 0.4]
+n_scan = 8
+[marginal]            # optional: the marginal curve by continuation (critical.follow) from known margins
+start = [{h = 9.0, nubar = 0.1648, k_c = 0.253}]   # approximate margins (e.g. of `granslepc critical`)
+h = [8.0, 9.0, 10.0, 12.8, 16.0]                   # followed both ways from each start's h
+nev = 2
+check = true          # each margin's flow: is another mode (any k h in 0.2-8) unstable there? (+ ~1 relation)
+[solver]              # optional: spectrum.compute settings
+n = 400
+sigma_tol = 1e-8
+grid = "adapted"      # or "malik" (spectrum.GRIDS)
+[mechanism]           # optional: the linearised equations only (section 6.1)
+gravity = 1.0
+dissipation = 1.0     # 0: the paper's gamma = 0
+```
+Every value passes the command line's checks of the option of the same name (validate.RANGES, CHOICES and the
+memory estimate of [solver] n), the message naming the section and key; a grid {min, max, n} is checked, n at
+most MAX_TASKS, before it is made, and the task count before the tasks are.
+A job needs [flows] with [modes], [critical] or [marginal] (any of them together). Every task is one flow of
+the grid (its dispersion relation over the k of [modes]; with kx, its map over (kx, k) and the most dangerous
+mode over both, granslepc.studies.oblique), one thickness of [critical], or one branch of [marginal]: a start converged
+at its h and followed up through the larger h of the list, or down through the smaller ones (until lost).
+"""
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+
+import numpy as np
+
+from ..studies import critical
+from ..stability import spectrum
+from .. import ranges
+from ..studies.dispersion import Problem
+from ..errors import InputError
+from ..physics.model import Material
+
+SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "bulk_viscosity", "paper_typos"},
+            "flows": {"h", "nubar", "theta", "nu_wall"},
+            "modes": {"k", "nev", "kx"},
+            "critical": {"h", "nubar_window", "n_scan", "nev"},
+            "marginal": {"start", "h", "nev", "check"},
+            "solver": {"n", "method", "order", "sigma_tol", "n_max", "scout_n", "grid", "farfield"},
+            "mechanism": {"gravity", "dissipation"}}
+MAX_TASKS = 100000
+COUNT = (1, MAX_TASKS, True, True, True, "points of the grid")   # a validate.RANGES entry
+MATERIAL_NUMBERS = ("e", "e_w", "phi", "nu_m")
+
+
+class JobError(InputError):
+    """A job file that cannot be run; the message names the key and what is valid."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    index: int
+    kind: str           # "flow", "critical" or "follow"
+    params: dict        # flow: {"h", "nubar"} or {"theta", "nu_wall"} and its grid position "at"; critical: {"h"};
+                        # follow: {"start": {h, nubar, k_c}, "direction": "up" | "down", "h": [...], "at"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    text: str
+    material: Material
+    grid: tuple | None          # (("h", values), ("nubar", values)) or (("theta", ...), ("nu_wall", ...))
+    k: np.ndarray | None
+    nev: int
+    critical_h: tuple
+    nubar_window: tuple
+    n_scan: int
+    critical_nev: int
+    solver: dict
+    problem: Problem
+    kx: np.ndarray | None = None    # streamwise wavenumbers of the flow tasks (None: transverse modes only)
+    marginal_starts: tuple = ()     # [marginal] start: ({h, nubar, k_c}, ...)
+    marginal_h: tuple = ()          # [marginal] h
+    marginal_nev: int = 2
+    marginal_check: bool = False
+
+    @property
+    def tasks(self) -> list[Task]:
+        out = []
+        if self.grid is not None:
+            (a, xs), (b, ys) = self.grid
+            for i, x in enumerate(xs):
+                for j, y in enumerate(ys):
+                    out.append(Task(len(out), "flow", {a: float(x), b: float(y), "at": (i, j)}))
+        for i, h in enumerate(self.critical_h):
+            out.append(Task(len(out), "critical", {"h": float(h), "at": (i,)}))
+        for i, start in enumerate(self.marginal_starts):
+            # both branches converge the start first (the same record: deterministic; the down branch gets
+            # dG/dnubar from it)
+            up = [start["h"]] + [h for h in self.marginal_h if h > start["h"]]
+            down = [start["h"]] + [h for h in reversed(self.marginal_h) if h < start["h"]]
+            for j, (direction, hs) in enumerate((("up", up), ("down", down))):
+                if len(hs) > 1 or direction == "up":
+                    out.append(Task(len(out), "follow", {"start": dict(start), "direction": direction, "h": hs,
+                                                         "at": (i, j)}))
+        return out
+
+
+def _numbers(section, key, value, spec=None, minimum=1):
+    """An increasing list of numbers, each within spec (default validate.RANGES[key]); a {min, max, n} table:
+    evenly spaced, n bounded by MAX_TASKS before anything is allocated."""
+    where = f"[{section}] {key}"
+    spec = spec or ranges.RANGES[key]
+    if isinstance(value, dict):
+        unknown = set(value) - {"min", "max", "n"}
+        if unknown or not {"min", "max", "n"} <= set(value):
+            raise JobError(f"{where} as a table needs exactly min, max and n, got {sorted(value)}")
+        _ranged(section, f"{key}.n", value["n"], COUNT)
+        lo, hi = (_ranged(section, f"{key}.{e}", value[e], spec) for e in ("min", "max"))
+        if not (lo < hi or (value["n"] == 1 and lo == hi)):
+            raise JobError(f"{where} needs min < max, got {lo} and {hi}")
+        value = np.linspace(lo, hi, value["n"]).tolist()
+    if not isinstance(value, list) or not minimum <= len(value) <= MAX_TASKS:
+        raise JobError(f"{where} must be a list of {minimum} to {MAX_TASKS} numbers or {{min, max, n}}, got "
+                       f"{value!r:.200}")
+    values = [float(_ranged(section, key, v, spec)) for v in value]
+    if len(set(values)) != len(values) or values != sorted(values):
+        raise JobError(f"{where} must be increasing without repeats, got {value!r}")
+    return np.array(values)
+
+
+def _checked(check, *args):
+    """check(*args), a validate function, its InputError as a JobError (the name is the section and key)."""
+    try:
+        check(*args)
+    except InputError as exc:
+        raise JobError(str(exc)) from None
+
+
+def _ranged(section, key, value, spec=None):
+    """value within spec (default: the command line's range of the option of the same name, validate.RANGES)."""
+    _checked(ranges.number, f"[{section}] {key}", value, spec or ranges.RANGES[key])
+    return value
+
+
+def _chosen(section, key, value):
+    """value one of the command line's choices of the option of the same name (validate.CHOICES)."""
+    _checked(ranges.choice, f"[{section}] {key}", value, ranges.CHOICES[key])
+    return value
+
+
+def parse(text: str) -> Job:
+    """The job of a TOML text; JobError naming the section and key of anything invalid."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise JobError(f"the job file is not valid TOML: {exc}") from None
+    for section, value in data.items():
+        if section not in SECTIONS:
+            raise JobError(f"unknown section [{section}]; valid sections: {', '.join(SECTIONS)}")
+        if not isinstance(value, dict):
+            raise JobError(f"[{section}] must be a table")
+        unknown = set(value) - SECTIONS[section]
+        if unknown:
+            raise JobError(f"unknown key(s) {sorted(unknown)} in [{section}]; valid: {sorted(SECTIONS[section])}")
+    mat = dict(data.get("material", {}))
+    for key in MATERIAL_NUMBERS:
+        if key in mat:
+            _ranged("material", key, mat[key])
+    try:
+        if "paper_typos" in mat:
+            mat["paper_typos"] = tuple(mat["paper_typos"])
+        material = Material(**mat)
+    except (TypeError, ValueError) as exc:
+        raise JobError(f"[material]: {exc}") from None
+    grid, k, nev, kx = _flows(data, material)
+    crit = data.get("critical", {})
+    critical_h = tuple(_numbers("critical", "h", crit["h"])) if "h" in crit else ()
+    window = tuple(_numbers("critical", "nubar_window", crit.get("nubar_window", list(critical.NUBAR_WINDOW)),
+                            ranges.WINDOW, minimum=2)) if crit else critical.NUBAR_WINDOW
+    if len(window) != 2:
+        raise JobError(f"[critical] nubar_window must be [min, max] with 0 <= min < max, got {list(window)}")
+    if crit and not critical_h:
+        raise JobError("[critical] needs h, a list of thicknesses")
+    n_scan = _ranged("critical", "n_scan", crit.get("n_scan", critical.N_SCAN))
+    critical_nev = _ranged("critical", "nev", crit.get("nev", 2))
+    starts, marginal_h, marginal_nev, marginal_check = _marginal(data.get("marginal"), material)
+    if grid is None and not critical_h and not starts:
+        raise JobError("the job computes nothing: give [flows] with [modes], [critical] with h, or [marginal]")
+    count = (len(grid[0][1]) * len(grid[1][1]) if grid is not None else 0) + len(critical_h) + 2 * len(starts)
+    if count > MAX_TASKS:   # before Job.tasks builds them
+        raise JobError(f"the job has {count} tasks, more than {MAX_TASKS}: split it")
+    solver, problem = _solver(data)
+    return Job(text, material, grid, k, nev, critical_h, (float(window[0]), float(window[1])), n_scan, critical_nev,
+               solver, problem, kx, starts, marginal_h, marginal_nev, marginal_check)
+
+
+def _marginal(section, material):
+    """([marginal] start as ({h, nubar, k_c}, ...), its h, nev, check); empty where there is no such section."""
+    if section is None:
+        return (), (), 2, False
+    if "start" not in section or "h" not in section:
+        raise JobError("[marginal] needs start (a list of {h, nubar, k_c}) and h (a list of thicknesses)")
+    starts = section["start"]
+    if not isinstance(starts, list) or not starts:
+        raise JobError(f"[marginal] start must be a non-empty list of {{h, nubar, k_c}} tables, got {starts!r}")
+    out = []
+    for i, start in enumerate(starts):
+        if not isinstance(start, dict) or set(start) != {"h", "nubar", "k_c"}:
+            raise JobError(f"[marginal] start[{i}] must be a table of exactly h, nubar and k_c, got {start!r}")
+        point = {key: float(_ranged("marginal", f"start[{i}].{key}", start[key], ranges.RANGES[spec]))
+                 for key, spec in (("h", "h"), ("nubar", "nubar"), ("k_c", "k"))}
+        if not point["nubar"] < material.nu_m:
+            raise JobError(f"[marginal] start[{i}].nubar must be < nu_m = {material.nu_m}, got {start!r}")
+        out.append(point)
+    hs = tuple(float(h) for h in _numbers("marginal", "h", section["h"]))
+    check = section.get("check", False)
+    if not isinstance(check, bool):
+        raise JobError(f"[marginal] check must be true or false, got {check!r}")
+    return tuple(out), hs, _ranged("marginal", "nev", section.get("nev", 2)), check
+
+
+def _flows(data, material):
+    flows, modes = data.get("flows"), data.get("modes")
+    if flows is None and modes is None:
+        return None, None, 0, None
+    if flows is None or modes is None:
+        raise JobError("[flows] and [modes] go together: the flows of the grid and the wavenumbers of each")
+    keys = set(flows)
+    if keys == {"h", "nubar"}:
+        h, nubar = _numbers("flows", "h", flows["h"]), _numbers("flows", "nubar", flows["nubar"])
+        if nubar.max() >= material.nu_m:
+            raise JobError(f"[flows] nubar must be < nu_m = {material.nu_m}, got {nubar.max()}")
+        grid = (("h", h), ("nubar", nubar))
+    elif keys == {"theta", "nu_wall"}:
+        theta, nu_wall = _numbers("flows", "theta", flows["theta"]), _numbers("flows", "nu_wall", flows["nu_wall"])
+        if nu_wall.max() >= material.nu_m:
+            raise JobError(f"[flows] nu_wall must be < nu_m = {material.nu_m}, got {nu_wall.max()}")
+        grid = (("theta", theta), ("nu_wall", nu_wall))
+    else:
+        raise JobError(f"[flows] needs h and nubar, or theta and nu_wall; got {sorted(keys)}")
+    if "k" not in modes:
+        raise JobError("[modes] needs k: a list of wavenumbers or {min, max, n}")
+    k = _numbers("modes", "k", modes["k"])
+    nev = _ranged("modes", "nev", modes.get("nev", 2))
+    kx = None
+    if "kx" in modes:
+        kx = _numbers("modes", "kx", modes["kx"], minimum=2)
+        if kx[0] != 0:
+            raise JobError(f"[modes] kx must start at 0 (the transverse reference), got {kx.tolist()}")
+    return grid, k, nev, kx
+
+
+def _solver(data):
+    """The [solver] settings, each checked as the command line's option of the same name (range, choices,
+    the memory its largest resolution needs), and the [mechanism] scales."""
+    s = dict(data.get("solver", {}))
+    farfield = _chosen("solver", "farfield", s.pop("farfield", "exact"))
+    solver = {"n": 400, "method": "fd", "order": 8, "sigma_tol": spectrum.SIGMA_TOL, "n_max": None,
+              "scout_n": spectrum.SCOUT_N, "grid": spectrum.GRID}
+    solver.update(s)
+    for key in ("method", "order", "grid"):
+        _chosen("solver", key, solver[key])
+    try:
+        spectrum.check_resolution(solver["method"], solver["n"], solver["order"])
+    except ValueError as exc:
+        raise JobError(f"[solver]: {exc}") from None
+    for key in ("n", "sigma_tol", "n_max", "scout_n"):
+        if solver[key] is not None:
+            _ranged("solver", key, solver[key])
+    if solver["n_max"] is not None and solver["n_max"] < solver["n"]:
+        raise JobError(f"[solver] n_max must be >= n = {solver['n']}, got {solver['n_max']}")
+    _checked(ranges.memory, "[solver] n", solver["method"], solver["n"], solver["n_max"], solver["order"])
+    mech = data.get("mechanism", {})
+    scales = {name: float(_ranged("mechanism", name, mech.get(name, 1.0))) for name in ("gravity", "dissipation")}
+    return solver, Problem(farfield=farfield, **scales)
+
+
+def load(path: str) -> Job:
+    try:
+        with open(path, "rb") as f:
+            text = f.read().decode("utf-8")
+    except OSError as exc:
+        raise JobError(f"cannot read the job file {path!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise JobError(f"the job file {path!r} is not UTF-8 text") from None
+    return parse(text)

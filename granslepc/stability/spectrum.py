@@ -1,0 +1,595 @@
+"""The rightmost isolated modes of a stability problem, each with its error and kind (paper section 4.2).
+
+The dilute far field gives a continuous spectrum: the real segment [sigma_c, 0] of
+:meth:`StabilityProblem.continuum`, imaged by any discretization as a crowd of nearly real eigenvalues that
+accumulates at 0. A shift-and-invert aimed at the real axis near 0 drowns in it, so :func:`compute`
+works in three steps:
+
+1. scout: every eigenvalue of a small dense discretization (FD of order SCOUT_ORDER at SCOUT_N points, QZ);
+   those off the continuum segment, rightmost first, are the candidates (or the caller's `near` points,
+   e.g. the previous solution of a sweep, or one explicit `target`); the scout is raised by GROWTH (up to
+   SCOUT_LEVELS resolutions) while its new candidates change the reported modes;
+2. refine: SLEPc shift-and-invert at each candidate (a complex target: the isolated mode is nearer than any
+   point of the segment) at n and at n / GROWTH; error = |sigma(n) - sigma(n / GROWTH)|;
+3. resolve: while a kept mode's eigenfunction is consistent between the two resolutions (correlation >=
+   EIGENFUNCTION_MATCH) but its error is above sigma_tol max(|sigma|, sigma_floor), n grows by GROWTH, up to
+   n_max (sigma_floor: a scale below which the error is absolute, e.g. near a stationary marginal mode).
+   The modes above target are solved first at the raised n (a probe): one the probe finds spurious is
+   dropped and the kept modes are chosen again; only where one of them moves by less than CONVERGING times
+   its error are the other kept modes solved at the raised n too, else the level stays.
+
+Kinds: physical (error within target, whatever n it needed), unresolved (consistent eigenfunction, error above
+target at n_max), spurious (the two resolutions disagree), continuum (on the segment, a motionless density
+perturbation, or an image of the segment that walks into it as n grows: Mode.evidence holds the walk).
+For kx = 0 the spectrum is symmetric under complex conjugation (the mirror y -> -y): each conjugate pair is
+reported once, with Im sigma >= 0. For oblique modes (kx != 0) it is not, every eigenvalue is reported, and the
+continuous spectrum is the curve sigma_loc(z) - i kx u0(z) (operator.StabilityProblem.continuum_curve).
+
+:func:`dense` is the other entry point: every eigenvalue of a dense discretization at two resolutions.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..numerics import discretization, grid, eigensolvers
+from .. import ranges
+from ..errors import InputError
+from .problem import StabilityProblem, V
+
+GROWTH = 1.5              # resolution step, and n / n_coarse of the error estimate
+SIGMA_TOL = 1e-8          # default target on |sigma(n) - sigma(n / GROWTH)| / max(|sigma|, SIGMA_FLOOR)
+SIGMA_FLOOR = 0.01        # below this |sigma| the target is absolute (sigma_tol SIGMA_FLOOR): e.g. a stationary
+                          # marginal mode, sigma -> 0, is resolved in absolute terms
+N_START = 400             # default first resolution
+N_MAX = 5000              # default bound of the resolution (levels 400 ... 4557)
+N_MAX_MDCHEB = 800        # ... for 'mdcheb' (dense: its LU costs n^3; it converges to ~1e-9 by n 300-500)
+EIGENFUNCTION_MATCH = 0.99
+MOTION_FRACTION = 1e-6
+SCOUT_N, SCOUT_ORDER = 100, 6
+SURFACE_LEVELS = (0.99, 0.9, 0.5, 1e-2, 1e-4)  # nu0 / max nu0 at the 'mdcheb' interfaces of the surface layer
+BULK_LENGTH = 4.0         # d: the longest 'mdcheb' subdomain below the surface layer
+SCOUT_EXTRA = 6           # candidates beyond 2 nev
+SCOUT_LEVELS = 3          # scout resolutions at most: scout_n GROWTH^j, raised while the reported modes change
+REPRODUCED = 0.1          # a scouted eigenvalue that n / GROWTH reproduces to this fraction of its distance to the
+                          # segment is isolated (the crowd's images move by more): a candidate beyond the count
+WALK = 0.8                # a refinement whose distance to the segment falls at each of two steps in n, by this
+                          # factor in all, walks into it: an image of the continuum (kind continuum, with the walk)
+CONVERGING = 0.5          # a mode whose error falls by less than this factor per step is not followed further
+SPARE = 2                 # modes followed through the resolutions beyond nev (one may turn out spurious)
+SAME = 1e-7               # two refined eigenvalues closer than SAME |sigma| are one mode
+RESCOUT_SAME = 0.05       # a scout candidate closer than this (relative) to a near point is that point's mode
+BAND_TOL = 1e-6           # |Im sigma| and distance to the segment (relative to max(1, |sigma_c|)) of the continuum
+ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its error is not isolated from it
+LOCATED = 0.1             # ... where that error is below LOCATED |sigma| (else the mode is just spurious)
+OFFSET = 1e-4             # a refinement aims OFFSET |sigma| off the previous value (an LU at an eigenvalue is singular)
+GRIDS = ranges.CHOICES["grid"]
+GRID = "adapted"          # default map s -> z (Setup.mapping)
+ADAPTED_SHARE = 0.5       # share of the points that follow the base flow on the adapted grid
+ADAPTED_DILUTE = 1e-3     # nu0 / max nu0 below which the monitor no longer follows the density's fall
+ADAPTED_CLUSTERS = 16     # the clusters they form
+KINDS = ("physical", "unresolved", "spurious", "continuum")
+FIELD_NAMES = ("nu", "u", "v", "w", "T")
+MIRROR = np.array([1.0, 1.0, -1.0, 1.0, 1.0])  # y -> -y: (sigma, X) -> (conj sigma, MIRROR conj X) for kx = 0
+
+
+@dataclasses.dataclass
+class Mode:
+    sigma: complex
+    error: float          # |sigma(n) - sigma(n / GROWTH)|
+    residual: float       # relative residual of the fine eigenpair
+    kind: str             # one of KINDS
+    fields: np.ndarray | None  # (5, n) complex: nu^, u^, v^, w^, T^ on the grid, max |velocity| = 1
+    n: int = 0            # resolution it was computed at
+    evidence: list = dataclasses.field(default_factory=list)  # [(n, sigma), ...] of a continuum image's walk
+
+    @property
+    def physical(self) -> bool:
+        return self.kind == "physical"
+
+
+@dataclasses.dataclass
+class Spectrum:
+    problem: StabilityProblem
+    disc: discretization.Discretization
+    modes: list[Mode]        # physical and unresolved modes at the final resolution, rightmost first
+    rejected: list[Mode]     # spurious and continuum eigenvalues met on the way (no fields)
+    continuum: np.ndarray    # the continuous spectrum as a polyline (operator.StabilityProblem.continuum_curve)
+    info: dict
+
+    @property
+    def physical(self) -> list[Mode]:
+        return [m for m in self.modes if m.physical]
+
+
+def default_z_max(h: float, k: float) -> float:
+    """Far enough that e^{-k z} and the base flow have decayed: max(5 h, 15 / k)."""
+    return max(5.0 * h, 15.0 / k)
+
+
+def check_resolution(method: str, n: int, order: int) -> None:
+    if method not in discretization.METHODS:
+        raise InputError(f"method must be one of {discretization.METHODS}, got {method!r}")
+    minimum = 16 if method in ("cheb", "mdcheb") else max(40, order + 3)
+    if not isinstance(n, (int, np.integer)) or n < minimum:
+        raise InputError(f"n must be an integer >= {minimum} for method {method!r}, got {n!r}")
+
+
+def flow_variation(flow, z) -> np.ndarray:
+    """Where the base flow needs points: the cumulative variation from the plane to the heights z of
+    log(nu0 + ADAPTED_DILUTE max nu0), log T0 and u0' / max |u0'| (the integral of the inverse lengths of the
+    profiles; exact between samples where the profiles are monotone, however sharp; the density counts where
+    there is mass, not where it decays exponentially in the far field)."""
+    p = flow.profiles(z)
+    parts = (np.log(p["nu0"] + ADAPTED_DILUTE * flow.nu_max), np.log(p["T0"]),
+             p["du0"] / max(float(np.max(np.abs(p["du0"]))), 1e-300))
+    return np.concatenate([[0.0], np.cumsum(sum(np.abs(np.diff(q)) for q in parts))])
+
+
+def adapted_map(flow, z_max: float, z_h: float) -> grid.AdaptedMap:
+    """The map of `flow` on [0, z_max]: ADAPTED_SHARE of the points in ADAPTED_CLUSTERS clusters along
+    flow_variation, the rest at the Malik map's density (z_h). The variation is sampled twice: on uniform and
+    Malik points, then also on the first map's points (they resolve the layers that it found)."""
+    s = np.linspace(-1.0, 1.0, 4001)
+    z = np.union1d(z_max * (s + 1) / 2, grid.MalikMap(z_max, z_h)(s)[0])
+    for _ in range(2):
+        mapping = grid.AdaptedMap.of(z_max, z_h, z, flow_variation(flow, z), ADAPTED_SHARE, ADAPTED_CLUSTERS)
+        z = np.union1d(z, mapping(s)[0])
+    return mapping
+
+
+@dataclasses.dataclass(frozen=True)
+class Setup:
+    """What fixes a discretized problem apart from n."""
+
+    problem: StabilityProblem
+    method: str
+    order: int
+    z_max: float
+    z_h: float
+    grid: str = GRID
+    interfaces: tuple = ()  # 'mdcheb' only
+
+    @classmethod
+    def of(cls, problem: StabilityProblem, method: str, order: int, z_max: float | None, z_h: float | None,
+           grid: str = GRID):
+        """With the default domain: z_max = default_z_max(h, k), z_h = min(h, z_max / 4); for 'mdcheb' the
+        interfaces of surface_interfaces and z_h = min(h, a quarter of the last subdomain)."""
+        ranges.choice("grid", grid, GRIDS)
+        flow = problem.baseflow
+        z_max = z_max or default_z_max(flow.h, problem.k)
+        if method != "mdcheb":
+            return cls(problem, method, order, z_max, z_h or min(flow.h, z_max / 4), grid)
+        interfaces = surface_interfaces(flow, z_max)
+        top = z_max - (interfaces[-1] if interfaces else 0.0)
+        return cls(problem, method, order, z_max, z_h or min(flow.h, top / 4), grid, interfaces)
+
+    @functools.cached_property
+    def mapping(self):
+        """The map s -> z of every resolution: grid.MalikMap, or adapted_map of the base flow."""
+        if self.grid == "malik":
+            return grid.MalikMap(self.z_max, self.z_h)
+        return adapted_map(self.problem.baseflow, self.z_max, self.z_h)
+
+    def matrices(self, n: int, method: str | None = None, order: int | None = None, part=(0, 1),
+                 permute: bool = True):
+        """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition;
+        permute: see discretization.assemble."""
+        disc = discretization.discretize(method or self.method, n, self.z_max, self.z_h, order or self.order,
+                                         mapping=self.mapping, interfaces=self.interfaces)
+        lo, hi = (i // 5 for i in eigensolvers.node_partition(n, 5, part[1], part[0]))
+        row_scale, col_scale = self.problem.scaling(disc.z)
+        A, B = discretization.assemble(disc, self.problem.coefficients(disc.z[lo:hi]), self.problem.boundary_rows(),
+                                       row_scale[lo:hi], col_scale, nodes=(lo, hi), permute=permute)
+        return disc, A, B, col_scale
+
+
+def surface_interfaces(flow, z_max: float) -> tuple:
+    """The interfaces of 'mdcheb' (which gives each subdomain as many points): where nu0 falls to SURFACE_LEVELS
+    of its maximum above the maximum (the free surface, where the profiles bend), the base flow's far-field cut
+    (its derivatives are not continuous there), and below the surface layer, equal pieces of at most
+    BULK_LENGTH; those below z_max / 2."""
+    levels = [level for level in SURFACE_LEVELS if level * flow.nu_max > flow.state([flow.z_cut])[0][0]]
+    surface = sorted({*(flow.thickness(level)[0] for level in levels), flow.z_cut})
+    pieces = math.ceil(surface[0] / BULK_LENGTH)
+    points = [surface[0] * i / pieces for i in range(1, pieces)] + surface
+    return tuple(float(z) for z in points if 0 < z < z_max / 2)
+
+
+def distance_to_continuum(sigma: complex, curve) -> float:
+    """Distance from sigma to the polyline `curve` (operator.StabilityProblem.continuum_curve)."""
+    a, b = np.asarray(curve[:-1]), np.asarray(curve[1:])
+    if a.size == 0:
+        return abs(sigma - curve[0])
+    d = b - a
+    t = np.clip(((sigma - a) * d.conj()).real / np.maximum(np.abs(d) ** 2, 1e-300), 0.0, 1.0)
+    return float(np.min(np.abs(sigma - (a + t * d))))
+
+
+def in_continuum(sigma: complex, curve, error: float = 0.0) -> bool:
+    """On the continuous spectrum (to BAND_TOL relative to max(1, its extent)), or nearer to it than
+    ISOLATION times the error of sigma."""
+    tol = BAND_TOL * max(1.0, float(np.max(np.abs(np.asarray(curve).real))))
+    return distance_to_continuum(sigma, curve) <= max(tol, ISOLATION * error)
+
+
+def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER,
+          right_of: float = -math.inf, isolated: int = 0, cache: dict | None = None) -> list[complex]:
+    """Candidate eigenvalues: the `count` rightmost eigenvalues (with Re > right_of) of a dense FD
+    discretization (QZ at n, no eigenvectors) that are off the continuum segment and not motionless (sigma = 0),
+    one of each conjugate pair (Im >= 0). On the stable side (Re < 0) a candidate must also be reproduced at
+    n / GROWTH (computed only then) to better than its distance to the segment: the crowd's images wander at
+    this resolution, isolated modes do not. Everything right of 0 is a candidate. Beyond them, the `isolated`
+    rightmost eigenvalues that n / GROWTH reproduces to REPRODUCED times their distance to the segment (an
+    isolated mode far left of a crowd of images that fills the count). Spurious candidates are sorted out by
+    the refinement. Transverse problems are scouted in the real formulation (the same eigenvalues; real QZ is
+    about 4x cheaper). cache: {n: eigenvalues} shared by the scouts of one run."""
+    fold = setup.problem.mirror_symmetric     # the conjugate pairs: one of each
+    if fold and not setup.problem.real:
+        setup = dataclasses.replace(setup, problem=dataclasses.replace(setup.problem, real=True))
+    cache = {} if cache is None else cache
+
+    def eigenvalues(size):
+        if size not in cache:
+            _, A, B, _ = setup.matrices(size, "fd", order)
+            cache[size] = np.array([complex(s.real, abs(s.imag) if fold else s.imag)
+                                    for s in eigensolvers.solve_dense(A, B, vectors=False).values if abs(s) > 1e-8])
+        return cache[size]
+
+    candidates, extra = [], []
+    for s in sorted(eigenvalues(n), key=lambda s: -s.real):
+        if s.real <= right_of or (len(candidates) == count and len(extra) == isolated):
+            break
+        if in_continuum(s, segment) or _known(s, candidates + extra, 1e-6):
+            continue
+        gap = distance_to_continuum(s, segment)
+        miss = np.min(np.abs(eigenvalues(_coarse(n)) - s)) if s.real < 0 or len(candidates) == count else 0.0
+        if len(candidates) < count:
+            if miss <= gap:
+                candidates.append(s)
+        elif miss <= REPRODUCED * gap:
+            extra.append(s)
+    return candidates + extra
+
+
+def _known(sigma: complex, values, tol: float = SAME) -> bool:
+    return any(abs(sigma - s) <= tol * max(abs(s), 1e-3) for s in values)
+
+
+def _moving(vector) -> bool:
+    """False for the exactly-zero eigenvalues of density perturbations where there is no mass (no motion)."""
+    y = np.abs(vector.reshape(-1, 5))
+    return bool(y[:, 1:].max() > MOTION_FRACTION * y.max())
+
+
+def fields_of(problem, vector, col_scale):
+    X = (vector.reshape(-1, 5) * col_scale).T.astype(complex)
+    if problem.real:
+        X[V] *= 1j  # v^ = i v~ in the real formulation
+    return _normalised(X)
+
+
+def _normalised(X):
+    """Divided by the velocity component of largest modulus."""
+    velocity = X[1:4]
+    i = np.unravel_index(np.argmax(np.abs(velocity)), velocity.shape)
+    return X / velocity[i]
+
+
+def _correlation(fine_z, fine, coarse_z, coarse):
+    """|<a, b>| / (|a| |b|) of two eigenfunctions on the coarse grid."""
+    a = np.concatenate([CubicSpline(fine_z, f.real)(coarse_z) + 1j * CubicSpline(fine_z, f.imag)(coarse_z)
+                        for f in fine])
+    b = coarse.ravel()
+    return abs(np.vdot(a, b)) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
+
+
+@dataclasses.dataclass
+class _Level:
+    """The distinct eigenpairs (Im sigma >= 0) that one resolution's solves at its targets converged to."""
+
+    disc: discretization.Discretization
+    sigma: list
+    fields: list
+    residual: list
+    moving: list
+    reports: list
+    by_target: dict = dataclasses.field(default_factory=dict)   # target index -> the eigenvalue nearest it found
+
+
+def _solve_level(setup: Setup, n: int, targets, per_target: int, options: dict) -> _Level:
+    comm = options.get("comm")
+    part = (comm.getRank(), comm.getSize()) if setup.method == "fd" and comm is not None else (0, 1)
+    disc, A, B, col_scale = setup.matrices(n, part=part)
+    level = _Level(disc, [], [], [], [], [])
+    for t, target in enumerate(targets):
+        if setup.method == "fd":
+            pairs = eigensolvers.solve_sparse(A, B, 5, target=target, nev=per_target, **options)
+        else:
+            pairs = eigensolvers.solve_dense(A, B, near=target, nev=per_target)
+        level.reports.append(pairs.info)
+        order = np.argsort(np.abs(pairs.values - target))[:per_target]
+        for i in order:
+            sigma, fields = complex(pairs.values[i]), fields_of(setup.problem, pairs.vectors[:, i], col_scale)
+            if sigma.imag < 0 and setup.problem.mirror_symmetric:  # one of each conjugate pair: its image, Im > 0
+                sigma, fields = sigma.conjugate(), _normalised(MIRROR[:, None] * fields.conj())
+            level.by_target.setdefault(t, sigma)
+            if _known(sigma, level.sigma):
+                continue
+            level.sigma.append(sigma)
+            level.fields.append(fields)
+            level.residual.append(float(pairs.residuals[i]))
+            level.moving.append(_moving(pairs.vectors[:, i]))
+    return level
+
+
+def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0):
+    """(kind, error) of each fine eigenpair against the coarse eigenpair nearest it."""
+    out = []
+    for i, sigma in enumerate(fine.sigma):
+        if not fine.moving[i] or in_continuum(sigma, segment):
+            out.append(("continuum", math.nan))
+            continue
+        if not coarse.sigma:
+            out.append(("spurious", math.inf))
+            continue
+        j = int(np.argmin(np.abs(np.array(coarse.sigma) - sigma)))
+        error = float(abs(coarse.sigma[j] - sigma))
+        if _correlation(fine.disc.z, fine.fields[i], coarse.disc.z, coarse.fields[j]) < EIGENFUNCTION_MATCH:
+            out.append(("spurious", error))
+        elif in_continuum(sigma, segment, error if error <= LOCATED * abs(sigma) else 0.0):
+            # consistent and located, but not isolated from the segment within its error
+            out.append(("continuum", error))
+        else:
+            resolved = error <= sigma_tol * max(abs(sigma), sigma_floor) + 1e-14
+            out.append(("physical" if resolved else "unresolved", error))
+    return out
+
+
+def compute(problem: StabilityProblem, nev: int = 4, n: int = N_START, method: str = "fd", order: int = 8,
+            z_max: float | None = None, z_h: float | None = None, sigma_tol: float = SIGMA_TOL,
+            sigma_floor: float = SIGMA_FLOOR, n_max: int | None = None, near=None, target: complex | None = None,
+            scalar: str | None = None, comm=None, direct_solver: str = "auto", scout_n: int = SCOUT_N,
+            rescout: bool = False, grid: str = GRID) -> Spectrum:
+    """The `nev` rightmost isolated modes (see the module docstring), whatever the sign of Re sigma.
+
+    near: points to refine instead of the scout's candidates (continuation); rescout: with near, the scout's
+    candidates right of every near point are refined too (a branch that overtakes the continued ones, e.g.
+    along a dispersion relation, is not missed); target: one point, the `nev`
+    eigenvalues nearest it (no scout); n: first resolution, raised by GROWTH up to n_max (default
+    max(N_MAX, n), max(N_MAX_MDCHEB, n) for 'mdcheb') until every kept mode's error is below
+    sigma_tol max(|sigma|, sigma_floor); grid: the map s -> z of every resolution and of the scout (GRIDS,
+    Setup.mapping; not used by 'mdcheb', whose subdomains follow the free surface).
+    """
+    ranges.choice("method", method, ranges.CHOICES["method"])
+    if method == "fd":
+        ranges.choice("order", order, ranges.CHOICES["order"])
+    check_resolution(method, n, order)
+    for name, value in (("nev", nev), ("n", n), ("n_max", n_max), ("sigma_tol", sigma_tol), ("scout_n", scout_n)):
+        if value is not None:
+            ranges.number(name, value, ranges.RANGES[name])
+    if not (isinstance(sigma_floor, (int, float)) and math.isfinite(sigma_floor) and sigma_floor >= 0):
+        raise InputError(f"sigma_floor must be >= 0, got {sigma_floor!r}")
+    n_max = max(N_MAX_MDCHEB if method == "mdcheb" else N_MAX, n) if n_max is None else n_max
+    if n_max < n:
+        raise InputError(f"n_max must be >= n = {n}, got {n_max}")
+    ranges.memory("n", method, n, n_max, order)
+    target = None if target is None else ranges.eigenvalue("target", target)
+    near = None if near is None else [ranges.eigenvalue("near", s) for s in np.atleast_1d(near)]
+    setup = Setup.of(problem, method, order, z_max, z_h, grid)
+    segment = problem.continuum_curve(setup.z_max)
+    options = {"scalar": scalar, "comm": comm, "direct_solver": direct_solver}
+    cache = {}   # the scouts' eigenvalues by n
+    if target is not None:
+        targets, per_target, source = [complex(target)], nev, "target"
+    elif near is not None:
+        targets, per_target, source = [complex(s) for s in np.atleast_1d(near)], 1, "near"
+        if rescout:
+            right = max(t.real for t in targets)
+            targets += [c for c in scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n, right_of=right,
+                                         cache=cache)
+                        if not _known(c, targets, RESCOUT_SAME)]
+            source = "near+scout"
+    else:
+        targets, per_target, source = scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scout_n, isolated=nev,
+                                            cache=cache), 1, "scout"
+    rejected = []
+    fine = _solve_level(setup, n, targets, per_target, options)
+    coarse = _solve_level(setup, _coarse(n), offset(fine.sigma), 1, options)
+    scouts = [scout_n] if "scout" in source else []
+    if "scout" in source:   # the scout raised (with near: the rescout)
+        fine, coarse, scouts = _scouted_further(setup, segment, fine, coarse, targets, nev, scout_n,
+                                                (sigma_tol, sigma_floor), cache, options)
+    kinds = _classify(fine, coarse, segment, sigma_tol, sigma_floor)
+    right = max((s.real for s in _reported(fine, coarse, segment, nev, (sigma_tol, sigma_floor))), default=-math.inf)
+    walked = _walks(setup, fine, [i for i, (kind, _) in enumerate(kinds) if kind in ("spurious", "unresolved")
+                                  and fine.sigma[i].real > right], segment, options)   # would lead the report
+    levels, previous, demoted = [n], [], set()
+    while True:
+        kinds = _classify(fine, coarse, segment, sigma_tol, sigma_floor)
+        for i in demoted:   # a probe at the raised n found these spurious
+            kinds[i] = ("spurious", kinds[i][1])
+        for i in walked:
+            kinds[i] = ("continuum", kinds[i][1])
+        kept = sorted((i for i, (kind, _) in enumerate(kinds) if kind in ("physical", "unresolved")),
+                      key=lambda i: -fine.sigma[i].real)[:nev + SPARE]
+        pending = [i for i in kept[:nev] if kinds[i][0] == "unresolved"
+                   and _converging(fine.sigma[i], kinds[i][1], previous)]
+        if not pending or round(GROWTH * n) > n_max:
+            break
+        raised = int(round(GROWTH * n))
+        probe = _solve_level(setup, raised, offset([fine.sigma[i] for i in pending]), 1, options)
+        verdicts = _probed(probe, fine, pending, kinds, segment, sigma_tol, sigma_floor)
+        if "spurious" in verdicts.values():
+            demoted |= {i for i, v in verdicts.items() if v == "spurious"}
+            continue   # the kept modes chosen again at this level without them
+        if "improved" not in verdicts.values():
+            break   # the pending modes' errors do not fall: they stay unresolved at this level
+        demoted, previous = set(), [(fine.sigma[i], kinds[i][1]) for i in kept]
+        rejected += _rejected(fine, kinds, n, walked)
+        walked = {}
+        n = raised
+        rest = [fine.sigma[i] for i in kept if i not in pending]
+        coarse = _subset(fine, kept)
+        fine = _merged(probe, _solve_level(setup, n, offset(rest), 1, options))
+        levels.append(n)
+    last = _walks(setup, fine, [i for i in kept[:nev] if kinds[i][0] == "unresolved"], segment, options)
+    for i in last:
+        kinds[i] = ("continuum", kinds[i][1])
+    walked.update(last)
+    modes = [_mode(fine, i, kinds[i], n) for i in kept if i not in last][:nev]
+    rejected += _rejected(fine, kinds, n, walked)
+    reports = fine.reports
+    info = {"solver": reports[0]["solver"] if reports else "none", "source": source, "targets": len(targets),
+            "requested": sum(r["requested"] for r in reports), "converged": sum(r["converged"] for r in reports),
+            "all_converged": all(r["all_converged"] for r in reports),
+            "iterations_max": max((r.get("iterations", 0) for r in reports), default=0),
+            "n": n, "n_coarse": int(coarse.disc.n), "n_levels": levels, "n_max": n_max, "sigma_tol": sigma_tol,
+            "sigma_floor": sigma_floor,
+            "method": method, "order": order if method == "fd" else -1, "z_max": setup.z_max, "z_h": setup.z_h,
+            "grid": grid, "nev": nev, "continuum": [float(segment.real.min()), float(segment.real.max())],
+            "continuum_imag": [float(segment.imag.min()), float(segment.imag.max())], "kx": problem.kx,
+            "found": len(modes), "resolved": sum(m.physical for m in modes), "scout_n": scouts,
+            "walks": sum(m.kind == "continuum" and bool(m.evidence) for m in rejected)}
+    for key in ("ncv", "max_it", "tolerance", "ranks", "real_equivalent_form"):
+        if reports and key in reports[0]:
+            info[key] = reports[0][key]
+    if reports and "memory" in reports[-1]:
+        info["memory"] = reports[-1]["memory"]   # the last solve at the final n: the peak so far
+    if target is not None:
+        info["target"] = [complex(target).real, complex(target).imag]
+    return Spectrum(problem, fine.disc, modes, rejected, segment, info)
+
+
+def _reported(fine: _Level, coarse: _Level, segment, nev: int, tolerance) -> list:
+    """The eigenvalues that the report would hold at these two levels: the nev rightmost physical or
+    unresolved ones located to LOCATED times their distance to the segment (not an image of it, which moves by
+    about that distance)."""
+    kinds = _classify(fine, coarse, segment, *tolerance)
+    return sorted((fine.sigma[i] for i, (kind, error) in enumerate(kinds) if kind in ("physical", "unresolved")
+                   and error <= LOCATED * distance_to_continuum(fine.sigma[i], segment)), key=lambda s: -s.real)[:nev]
+
+
+def _scouted_further(setup: Setup, segment, fine: _Level, coarse: _Level, targets, nev: int, scout_n: int,
+                     tolerance, cache: dict, options: dict) -> tuple:
+    """(fine, coarse, scout resolutions): the scout raised by GROWTH (SCOUT_LEVELS resolutions at most) while
+    its new candidates right of the nev-th reported mode (anywhere while fewer are reported), refined at both
+    resolutions, change the reported modes."""
+    scouts, targets, n = [scout_n], list(targets), fine.disc.n
+    while len(scouts) < SCOUT_LEVELS:
+        reported = _reported(fine, coarse, segment, nev, tolerance)
+        scouts.append(int(round(GROWTH * scouts[-1])))
+        right = reported[-1].real if len(reported) == nev else -math.inf
+        new = [c for c in scout(setup, segment, 2 * nev + SCOUT_EXTRA, n=scouts[-1], right_of=right, isolated=nev,
+                                cache=cache) if not _known(c, targets + fine.sigma, RESCOUT_SAME)]
+        if not new:
+            break
+        targets += new
+        known = len(fine.sigma)
+        fine = _merged(fine, _solve_level(setup, n, new, 1, options))
+        if len(fine.sigma) == known:   # the new candidates refined to known eigenvalues
+            break
+        coarse = _merged(coarse, _solve_level(setup, _coarse(n), offset(fine.sigma[known:]), 1, options))
+        if _reported(fine, coarse, segment, nev, tolerance) == reported:
+            break
+    return fine, coarse, scouts
+
+
+def _walks(setup: Setup, fine: _Level, which, segment, options: dict) -> dict:
+    """{i: evidence} of the eigenpairs `which` of `fine` that walk into the continuous spectrum: refined at
+    GROWTH n and GROWTH^2 n (each from the previous value; the second only where the first came nearer), their
+    distance to the segment falls at each step, by WALK in all; evidence: [(n, sigma)] at the three
+    resolutions. (An isolated mode moves by its error, a small fraction of its distance to the segment; an image
+    of the continuum moves into it as n grows, e.g. 0.0819, 0.0053, 0.0013 at n 400, 600, 900.)"""
+    gap = functools.partial(distance_to_continuum, curve=segment)
+    walks = {i: [(int(fine.disc.n), fine.sigma[i])] for i in which}
+    for _ in range(2):
+        if not walks:
+            break
+        n = int(round(GROWTH * next(iter(walks.values()))[-1][0]))
+        found = _solve_level(setup, n, offset([w[-1][1] for w in walks.values()]), 1, options).by_target
+        for t, (i, walk) in enumerate(list(walks.items())):
+            if t not in found or gap(found[t]) >= gap(walk[-1][1]):
+                del walks[i]
+            else:
+                walk.append((n, found[t]))
+    return {i: walk for i, walk in walks.items() if gap(walk[-1][1]) <= WALK * gap(walk[0][1])}
+
+
+def _probed(probe: _Level, fine: _Level, pending, kinds, segment, sigma_tol, sigma_floor) -> dict:
+    """Each pending mode i of `fine` against its counterpart in the probe at the raised n: 'spurious' (the
+    two resolutions disagree, as _classify judges), 'improved' (moved by at most CONVERGING times its error:
+    raising pays) or 'stalled'."""
+    if not probe.sigma:
+        return {i: "spurious" for i in pending}
+    judged = _classify(probe, _subset(fine, pending), segment, sigma_tol, sigma_floor)
+    out = {}
+    for i in pending:
+        j = int(np.argmin(np.abs(np.array(probe.sigma) - fine.sigma[i])))
+        kind, error = judged[j]
+        out[i] = ("spurious" if kind in ("spurious", "continuum")
+                  else "improved" if error <= CONVERGING * kinds[i][1] else "stalled")
+    return out
+
+
+def _merged(first: _Level, second: _Level) -> _Level:
+    """The eigenpairs of two sets of solves at one resolution, each mode once."""
+    keep = [i for i, s in enumerate(second.sigma) if not _known(s, first.sigma)]
+    return _Level(first.disc, *(getattr(first, name) + [getattr(second, name)[i] for i in keep]
+                                for name in ("sigma", "fields", "residual", "moving")),
+                  first.reports + second.reports)
+
+
+def _converging(sigma: complex, error: float, previous) -> bool:
+    """The error fell by CONVERGING since the previous resolution (or there is none): raising n pays."""
+    if not previous:
+        return True
+    before = min(previous, key=lambda p: abs(p[0] - sigma))[1]
+    return error <= CONVERGING * before
+
+
+def offset(sigmas) -> list[complex]:
+    return [s + OFFSET * max(abs(s), 1e-2) * (1 + 1j) / math.sqrt(2) for s in sigmas]
+
+
+def _coarse(n: int) -> int:
+    return int(round(n / GROWTH))
+
+
+def _subset(level: _Level, keep) -> _Level:
+    return _Level(level.disc, *([getattr(level, name)[i] for i in keep]
+                                for name in ("sigma", "fields", "residual", "moving")), level.reports)
+
+
+def _rejected(level: _Level, kinds, n: int, walked: dict) -> list[Mode]:
+    return [_mode(level, i, kind, n, fields=False, evidence=walked.get(i, [])) for i, kind in enumerate(kinds)
+            if kind[0] in ("spurious", "continuum")]
+
+
+def _mode(level: _Level, i: int, kind_error, n: int, fields: bool = True, evidence=()) -> Mode:
+    kind, error = kind_error
+    return Mode(level.sigma[i], error, level.residual[i], kind, level.fields[i] if fields else None, n,
+                list(evidence))
+
+
+def dense(problem: StabilityProblem, method: str = "cheb", n: int = 120, order: int = 8,
+          z_max: float | None = None, z_h: float | None = None, match: float = 0.1, grid: str = GRID) -> list[Mode]:
+    """Every finite eigenvalue of a dense discretization at n (QZ), each compared with the nearest one at
+    n / GROWTH: kind physical where they agree to `match` |sigma| with a consistent eigenfunction (a loose
+    criterion: this entry point gives the picture of the whole spectrum, not converged digits), continuum on
+    the segment, spurious otherwise. Rightmost first."""
+    check_resolution(method, n, order)
+    setup = Setup.of(problem, method, order, z_max, z_h, grid)
+    segment = problem.continuum_curve(setup.z_max)
+    levels = []
+    for size in (n, _coarse(n)):
+        disc, A, B, col_scale = setup.matrices(size)
+        pairs = eigensolvers.solve_dense(A, B)
+        levels.append(_Level(disc, list(pairs.values), [fields_of(problem, v, col_scale) for v in pairs.vectors.T],
+                             list(pairs.residuals), [_moving(v) for v in pairs.vectors.T], [pairs.info]))
+    modes = [_mode(levels[0], i, kind, n) for i, kind in enumerate(_classify(levels[0], levels[1], segment, match))]
+    return sorted(modes, key=lambda m: -m.sigma.real)

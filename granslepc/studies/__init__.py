@@ -1,0 +1,1 @@
+"""Studies built on spectra: dispersion relations, critical (marginal) points, oblique modes."""

@@ -1,0 +1,567 @@
+"""Marginal stability along a flow thickness (paper section 5.1, figures 4, 6, 11 and 12).
+
+At thickness h the steady flows form a line nubar -> (theta, nu0(0)) of the (h, nubar) plane. Along it,
+G(nubar) = max_k Re sigma of the rightmost physical mode (dispersion.most_dangerous) is scanned on
+`n_scan` mean densities spanning the steady-flow domain at h (from the guess table, clipped to the caller's
+window), and every sign change of G is refined by Brent's method in nubar to NUBAR_TOL. Each evaluation is
+continued from the nearest one already done: the inverse map from its (theta, nu0(0)), slip velocity and
+Jacobian. Scanned flows get their whole dispersion relation over K_H_GRID / h (scouted afresh, so that a
+mode born between two flows is not missed); the root finder's flows get bounded searches in log k within
+K_WINDOW of the k of the nearest point on either side (the larger maximum counts; the whole relation where
+both searches end on their bounds). Only physical modes count: a flow where none is found has no G (a
+scanned one is left out of the sign changes; where the root finder meets one, the crossing is recorded among
+the jumps with the reason, not as a marginal point).
+
+:func:`follow` continues one marginal point along a list of thicknesses instead (a secant in nubar per h,
+each growth rate a climb in k from the nearest evaluation): the whole marginal curve in minutes.
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import dispersion
+from ..flows import inverse
+from ..stability import spectrum
+from ..flows.baseflow import BaseFlow, NoSteadyFlow
+from .dispersion import Problem
+from ..errors import InputError
+from ..physics.model import Material
+
+log = logging.getLogger(__name__)
+
+K_H_GRID = np.geomspace(0.2, 8.0, 9)   # k h of the fresh dispersion relations (lambda / h from 0.8 to 31)
+K_H_SCOUT = 2.5                        # ... scouted at the grid k nearest this k h (the paper: lambda_c ~ 2.5 h)
+K_WINDOW = 0.35                        # half-width in log k of the continued k-maximisation
+K_SCAN_TOL = 1e-2                      # its accuracy in log k while scanning and root finding (the growth
+                                       # rate at the maximum is second-order in it); k_c is polished to K_RTOL
+NUBAR_TOL = 1e-5                       # absolute accuracy of a marginal nubar
+N_SCAN = 8
+STATIONARY = 1e-6                      # |Im sigma| below which a marginal mode is stationary
+NUBAR_WINDOW = (0.0, 0.4)              # the paper's figure 4
+JUMP = 1e-3                            # |G| beside a "root" above this: G jumps there (a mode lost), no crossing
+REPRODUCE_STEP = 1e-3                  # a margin is checked by fresh spectra at nubar_c -+ this, k_c (_reproduced)
+SAME_MODE = 0.1                        # ... on each side the physical mode within this of sigma_c (relative)
+DOMAIN_BAND = 1.25                     # table flows within this factor of h bound the scanned nubar range
+THROUGH = (-1e-3, 0.0, 1e-4, 1e-3)     # offsets from a jump (towards the side where its mode is lost) at which
+                                       # that mode is followed at its k (_through)
+MERGE = 0.02                           # |sigma| of its last physical point below which a mode that turns into
+                                       # the continuum merges into it at sigma -> 0 (a margin of kind continuum)
+
+
+@dataclasses.dataclass
+class Point:
+    """One flow of the line: its growth rate max_k Re sigma at k, the rightmost modes there."""
+
+    nubar: float
+    flow: BaseFlow
+    jacobian: object
+    k: float
+    sigma: complex
+    kind: str
+    at_edge: bool
+    modes: list
+
+    @property
+    def growth(self) -> float:
+        return self.sigma.real
+
+
+@dataclasses.dataclass
+class Critical:
+    h: float
+    points: list            # every evaluated Point, in nubar order
+    marginal: list          # {nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind, stable_side, ...};
+                            # kind stationary | propagating | continuum (with "through": the followed mode)
+    verdict: str            # marginal | stable | unstable | jump | no steady flow | no physical mode
+    domain: tuple           # (nubar_min, nubar_max) scanned
+    skipped: list           # scanned nubar where the inverse map found no steady flow
+    jumps: list             # sign changes where G jumps (the rightmost mode changes branch): no marginal point
+
+    def summary(self) -> dict:
+        return {"h": self.h, "verdict": self.verdict, "marginal": self.marginal, "domain": list(self.domain),
+                "skipped": self.skipped, "jumps": self.jumps,
+                "scan": [{"nubar": p.nubar, "theta_deg": p.flow.theta_deg, "nu_wall": p.flow.nu_wall, "k": p.k,
+                          "re": p.sigma.real, "im": abs(p.sigma.imag), "kind": p.kind, "at_edge": p.at_edge}
+                         for p in self.points]}
+
+
+def domain(material: Material, h: float, window=NUBAR_WINDOW) -> tuple:
+    """(nubar_min, nubar_max) scanned at thickness h: from the thinnest flow of thickness h on the guess table
+    (interpolated linearly in log h between neighbouring flows of the table, or the table's own flows within a
+    factor DOMAIN_BAND of h) to the top of `window`. The table is too coarse to bound the dense side (thick
+    dense flows occupy a sliver of angle, docs/inverse-map.md): scanned flows beyond the true domain are
+    skipped when the inverse map finds none. NoSteadyFlow where the table has no flow near h."""
+    table = inverse.guess_table(material)
+    ok = table.status == 0
+    log_h, nubar = np.log(np.where(ok, table.table["h"], np.nan)), table.table["nubar"]
+    target = math.log(h)
+    found = []
+    for axis in (0, 1):
+        a, b = (np.swapaxes(x, 0, axis) for x in (log_h, nubar))
+        la, lb, na, nb = a[:-1], a[1:], b[:-1], b[1:]
+        cross = np.isfinite(la) & np.isfinite(lb) & ((la - target) * (lb - target) <= 0) & (la != lb)
+        w = (target - la[cross]) / (lb[cross] - la[cross])
+        found.append(na[cross] + w * (nb[cross] - na[cross]))
+    near = ok & (np.abs(log_h - target) <= math.log(DOMAIN_BAND))
+    values = np.concatenate(found + [nubar[near]])
+    if values.size == 0:
+        raise NoSteadyFlow(f"no steady flow of thickness h = {h} on the guess table of {material}")
+    lo = max(float(values.min()), window[0])
+    if lo >= window[1]:
+        raise NoSteadyFlow(f"the steady flows of thickness h = {h} (nubar from {values.min():.4g}) lie above the "
+                           f"window nubar {window}")
+    return lo, float(window[1])
+
+
+def _relation(flow, problem, nev, solve, **options):
+    """The whole dispersion relation over K_H_GRID / h, scouted at k h = K_H_SCOUT and continued from there
+    both ways (each k rescouted right of the continued modes); options: of dispersion.compute."""
+    return dispersion.compute(flow, K_H_GRID / flow.h, nev=nev, problem=problem, min_kept=1,
+                              scout_at=int(np.argmin(np.abs(np.log(K_H_GRID / K_H_SCOUT)))), **options, **solve)
+
+
+def _scan(flow, problem, nev, solve):
+    """(k, sigma, kind, at_edge, modes) of max_k Re sigma: the most dangerous mode of _relation."""
+    d = _relation(flow, problem, nev, solve, xatol=K_SCAN_TOL)
+    best = d.most_dangerous
+    mode = dispersion.leading(d.best_modes)
+    sigma = mode.sigma if mode is not None else complex(-math.inf, 0.0)   # no physical mode: no growth rate
+    return best["k"], sigma, best["kind"], best["at_edge"], d.best_modes
+
+
+def _local(flow, start, problem, nev, solve, xatol):
+    """(k, sigma, kind, modes) of the maximum of Re sigma over log k within K_WINDOW of start = (k, modes),
+    each evaluation continued from the nearest one; None where it ends on a bound (not a local maximum)."""
+    k0, modes0 = start
+    bounds = (math.log(k0) - K_WINDOW, math.log(k0) + K_WINDOW)
+    log_k, modes = dispersion.maximise(flow, bounds, {math.log(k0): modes0}, problem, nev, xatol, min_kept=1,
+                                       **solve)
+    mode = dispersion.leading(modes)
+    if mode is None or min(log_k - bounds[0], bounds[1] - log_k) <= 10 * xatol:
+        return None
+    return math.exp(log_k), mode.sigma, mode.kind, modes
+
+
+def _climb(flow, start, problem, nev, solve, step=None):
+    """(k, sigma, kind, modes) as _local, by dispersion.climb from start = (k, modes) in steps of `step` in
+    log k (CLIMB_STEP): for continuation, where k is known to about a step; None where it fails."""
+    k0, modes0 = start
+    found = dispersion.climb(flow, math.log(k0), step or CLIMB_STEP, {math.log(k0): modes0}, problem, nev,
+                             max_shifts=FOLLOW_SHIFTS, min_kept=1, **solve)
+    mode = dispersion.leading(found[1]) if found is not None else None
+    if mode is None:
+        return None
+    return math.exp(found[0]), mode.sigma, mode.kind, found[1]
+
+
+def _margin_record(nubar, flow, k, sigma) -> dict:
+    return {"nubar": nubar, "theta_deg": flow.theta_deg, "nu_wall": flow.nu_wall, "k_c": k,
+            "lambda_c": 2 * math.pi / k, "sigma_im": abs(sigma.imag),
+            "kind": "stationary" if abs(sigma.imag) < STATIONARY else "propagating"}
+
+
+def _reproduced(material, h, nubar, flow, k, sigma, problem, nev, solve) -> tuple:
+    """(growth below, growth above): Re sigma of the physical mode nearest sigma (within SAME_MODE max(|sigma|,
+    0.05)) in fresh scouted spectra (dispersion.modes_at, no continuation) at k of the flows nubar -+
+    REPRODUCE_STEP (continued from the margin's flow); NaN where there is no such mode or flow. A margin counts
+    only where the two have opposite signs: the mode finder alone reproduces the crossing of the same mode."""
+    out = []
+    for side in (nubar - REPRODUCE_STEP, nubar + REPRODUCE_STEP):
+        try:
+            near_flow, _ = inverse.continued(material, h, side, flow)
+        except NoSteadyFlow:
+            out.append(math.nan)
+            continue
+        modes = [m for m in dispersion.modes_at(near_flow, k, problem, nev, **solve) if m.physical]
+        same = min(modes, key=lambda m: abs(m.sigma - sigma), default=None)
+        close = same is not None and abs(same.sigma - sigma) <= SAME_MODE * max(abs(sigma), 0.05)
+        out.append(same.sigma.real if close else math.nan)
+    return tuple(out)
+
+
+def _followed(flow, k, sigma, problem, solve) -> dict:
+    """The eigenvalue nearest sigma (within SAME_MODE max(|sigma|, 0.05); a physical or unresolved mode before
+    a rejected one) of a spectrum refining sigma (with the scout's candidates right of it) at k of `flow`: {nubar, re, im, kind, error, n, outside} (outside: the share of the eigenfunction's
+    velocity norm above the flow's thickness h, for a physical or unresolved mode; its growth as the mode
+    delocalises), or {nubar, kind: "none"} where there is none."""
+    result = spectrum.compute(problem.at(flow, k), nev=1, near=[sigma], rescout=True, **solve)
+    near = [[m for m in ms if abs(m.sigma - sigma) <= SAME_MODE * max(abs(sigma), 0.05)]
+            for ms in (result.modes, result.rejected)]   # a mode before an image of the continuum
+    found = min(near[0] or near[1], key=lambda m: abs(m.sigma - sigma), default=None)
+    if found is None:
+        return {"nubar": flow.nubar, "kind": "none"}
+    record = {"nubar": flow.nubar, "re": found.sigma.real, "im": abs(found.sigma.imag), "kind": found.kind,
+              "error": found.error, "n": found.n}
+    if found.fields is not None:
+        z = result.disc.z
+        weight = np.sum(np.abs(found.fields[1:4]) ** 2, axis=0)
+        cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (weight[1:] + weight[:-1]) * np.diff(z))])
+        record["outside"] = float(1.0 - np.interp(flow.h, z, cumulative) / cumulative[-1])
+    if found.evidence:
+        record["walk"] = [[int(n), s.real, abs(s.imag)] for n, s in found.evidence]
+    return record
+
+
+def _through_jump(material, h, root, end, side, unstable_above, problem, solve):
+    """The margin where G jumps at `root`, or None: the mode of `end` (the evaluation beside the jump with the
+    smaller |G|) followed at its k through the flows root + side THROUGH (side +-1: towards the side where the
+    search lost it; each refining the last value, each flow continued from the last). A margin of kind "continuum" where the
+    mode's last physical point has |sigma| < MERGE and the next one is an image of the continuum or gone (the
+    mode merges into the continuous spectrum at sigma -> 0, at the nubar where Re sigma extrapolated from its
+    last two physical points reaches 0, within the followed points; Im sigma its last; "through" holds the
+    followed points: sigma, kind,
+    error, n, the share of the eigenfunction above h, a continuum image's walk in n). A mode physical at two
+    followed flows with opposite
+    signs is an isolated crossing: a margin of the usual kind at the zero of Re sigma interpolated linearly between
+    them (k_c the k of `end`). Otherwise None: the search's jump stands."""
+    flow, sigma, through = end.flow, end.sigma, []
+    for offset in THROUGH:
+        try:
+            flow, _ = inverse.continued(material, h, root + side * offset, flow)
+        except NoSteadyFlow:
+            break
+        point = _followed(flow, end.k, sigma, problem, solve)
+        through.append(point)
+        log.info("h = %g, nubar = %.6f, k = %.5g: the jumping mode is %s%s", h, point["nubar"], end.k,
+                 point["kind"], f" at {point['re']:.6g} {point['im']:+.6g}i" if "re" in point else "")
+        if point["kind"] not in ("physical", "unresolved"):
+            break
+        sigma = complex(point["re"], point["im"])
+    stable_side = "below" if unstable_above else "above"
+    for a, b in zip(through, through[1:]):
+        if a["kind"] == b["kind"] == "physical" and a["re"] * b["re"] < 0:   # an isolated crossing: a margin
+            nubar = a["nubar"] - a["re"] * (b["nubar"] - a["nubar"]) / (b["re"] - a["re"])
+            flow, _ = inverse.continued(material, h, nubar, end.flow)
+            sigma = complex(a["re"] + (b["re"] - a["re"]) * (nubar - a["nubar"]) / (b["nubar"] - a["nubar"]), a["im"])
+            below, above = sorted((a, b), key=lambda q: q["nubar"])
+            return {**_margin_record(nubar, flow, end.k, sigma), "stable_side": stable_side,
+                    "growth_below": below["re"], "growth_above": above["re"], "through": through}
+    physical = [p for p in through if p["kind"] == "physical"]
+    if not physical or through[-1]["kind"] not in ("continuum", "none") or \
+            abs(complex(physical[-1]["re"], physical[-1]["im"])) >= MERGE:
+        return None
+    last, first = physical[-1], through[-1]
+    nubar = last["nubar"]   # where Re sigma reaches 0: extrapolated from the last two physical points, if any
+    if len(physical) > 1 and physical[-2]["re"] != last["re"]:
+        reach = last["nubar"] - last["re"] * (last["nubar"] - physical[-2]["nubar"]) / (last["re"] - physical[-2]["re"])
+        nubar = float(np.clip(reach, *sorted((last["nubar"], first["nubar"]))))
+    log.warning("h = %g: near nubar %.5f the mode of G %.4g merges into the continuum (sigma %.4g %+.4gi at %.5f, "
+                "then %s at %.5f): a margin of kind continuum", h, nubar, end.growth, last["re"], last["im"],
+                last["nubar"], first["kind"], first["nubar"])
+    flow, _ = inverse.continued(material, h, nubar, end.flow)
+    growths = sorted([(last["nubar"], last["re"]), (first["nubar"], first.get("re", math.nan))])
+    return {**_margin_record(nubar, flow, end.k, complex(0.0, last["im"])), "kind": "continuum",
+            "stable_side": stable_side, "growth_below": growths[0][1], "growth_above": growths[1][1],
+            "through": through}
+
+
+def _crossing(growths) -> bool:
+    below, above = growths
+    return bool(below * above < 0)   # False for NaN
+
+
+def _starts(points, nubar) -> list:
+    """The points whose most dangerous k starts the local k-maximisations at nubar: the nearest one on either
+    side that is not at the end of the k range (one only where both hold the same k to K_WINDOW / 4: across
+    a root the maximum over k can lie on a different branch on each side, e.g. at h 9 near nubar 0.27 a
+    short-wave stable branch at k 0.38 above and the unstable one at k 0.24 below)."""
+    inner = [p for p in points if not p.at_edge]
+    below = max((p for p in inner if p.nubar <= nubar), key=lambda p: p.nubar, default=None)
+    above = min((p for p in inner if p.nubar > nubar), key=lambda p: p.nubar, default=None)
+    starts = sorted((p for p in (below, above) if p is not None), key=lambda p: abs(p.nubar - nubar))
+    if len(starts) == 2 and abs(math.log(starts[0].k / starts[1].k)) <= K_WINDOW / 4:
+        starts = starts[:1]
+    return starts
+
+
+def along_thickness(material: Material, h: float, problem: Problem = Problem(), nev: int = 2,
+                    n_scan: int = N_SCAN, window=NUBAR_WINDOW, **solve) -> Critical:
+    """Every marginal point of the steady flows of thickness h (module docstring); solve: keyword arguments
+    of spectrum.compute."""
+    if not (isinstance(n_scan, int) and n_scan >= 2):
+        raise InputError(f"n_scan must be an integer >= 2, got {n_scan!r}")
+    inverse.check_target(h, 0.5 * (window[0] + window[1]), material)
+    try:
+        lo, hi = domain(material, h, window)
+    except NoSteadyFlow:
+        return Critical(h, [], [], "no steady flow", (math.nan, math.nan), [], [])
+    points: list[Point] = []
+
+    def evaluate(nubar, scan=False):
+        """The Point at nubar; scan: the whole dispersion relation, else a local k-maximisation continued from
+        the nearest unstable point (falling back to the whole relation)."""
+        known = min(points, key=lambda p: abs(p.nubar - nubar)) if points else None
+        if known is not None and known.nubar == nubar:   # brentq starts at the scanned ends
+            return known
+        if known is None:
+            flow, jacobian = inverse.solve(material, h, nubar), None
+        else:
+            try:
+                flow, jacobian = inverse.continued(material, h, nubar, known.flow, jacobian=known.jacobian)
+            except NoSteadyFlow:   # Newton from a distant neighbour can fail: the guess table's start instead
+                flow, jacobian = inverse.solve(material, h, nubar), None
+        local = None
+        if not scan:
+            found = [_local(flow, (p.k, p.modes), problem, nev, solve, K_SCAN_TOL) for p in _starts(points, nubar)]
+            local = max((r for r in found if r is not None), key=lambda r: r[1].real, default=None)
+        if local is not None:
+            k, sigma, kind, modes = local
+            point = Point(nubar, flow, jacobian, k, sigma, kind, False, modes)
+        else:
+            k, sigma, kind, at_edge, modes = _scan(flow, problem, nev, solve)
+            point = Point(nubar, flow, jacobian, k, sigma, kind, at_edge, modes)
+        points.append(point)
+        log.info("h = %g, nubar = %.6f: max_k Re sigma = %.6g at k = %.5g (Im %.4g)%s", h, nubar, sigma.real, k,
+                 abs(sigma.imag), " at the end of the k range" if point.at_edge else "")
+        return point
+
+    # inset by 1 % of the range: the lower end comes from an interpolated table
+    inset = 0.01 * (hi - lo)
+    scan, skipped = [], []
+    for nubar in np.linspace(lo + inset, hi - inset, n_scan):
+        try:
+            scan.append(evaluate(float(nubar), scan=True))
+        except NoSteadyFlow as exc:
+            log.info("h = %g, nubar = %.4f skipped: %s", h, nubar, exc)
+            skipped.append(float(nubar))
+    marginal, jumps = [], []
+    rated = [p for p in scan if math.isfinite(p.growth)]   # a flow without a physical mode has no G
+    for a, b in zip(rated, rated[1:]):
+        if (a.growth > 0) == (b.growth > 0):
+            continue
+        try:
+            root = brentq(lambda x: _rated(evaluate(x)), a.nubar, b.nubar, xtol=NUBAR_TOL)
+        except _Unrated as exc:
+            log.warning("h = %g: no marginal point between nubar %.5f and %.5f: %s", h, a.nubar, b.nubar, exc)
+            jumps.append({"nubar": exc.nubar, "below": a.growth, "above": b.growth, "reason": str(exc)})
+            continue
+        p = min((q for q in points if math.isfinite(q.growth)), key=lambda q: abs(q.nubar - root))
+        if abs(p.growth) > JUMP:   # at a smooth zero |G| ~ |G'| NUBAR_TOL at the nearest evaluation
+            below = max((q for q in points if q.nubar <= root), key=lambda q: q.nubar)
+            above = min((q for q in points if q.nubar > root), key=lambda q: q.nubar, default=below)
+            end = min((below, above), key=lambda q: abs(q.growth))   # the mode that ends at the jump
+            margin = _through_jump(material, h, root, end, 1.0 if end is below else -1.0, b.growth > 0, problem,
+                                   solve)
+            if margin is not None:
+                marginal.append(margin)
+                continue
+            log.warning("h = %g: G jumps from %.4g to %.4g across nubar = %.5f: the rightmost mode changes "
+                        "branch, no marginal point", h, below.growth, above.growth, root)
+            jumps.append({"nubar": root, "below": below.growth, "above": above.growth})
+            continue
+        polished = _local(p.flow, (p.k, p.modes), problem, nev, solve, dispersion.K_RTOL)
+        if polished is not None:
+            p.k, p.sigma, p.kind, p.modes = polished
+        stable_side = "below" if b.growth > 0 else "above"
+        growths = _reproduced(material, h, root, p.flow, p.k, p.sigma, problem, nev, solve)
+        if not (_crossing(growths) and (growths[0] < 0) == (stable_side == "below")):
+            reason = (f"not reproduced by fresh spectra at k_c = {p.k:.5g}: Re sigma of the mode {growths[0]:.3g} "
+                      f"at nubar {root - REPRODUCE_STEP:.5f}, {growths[1]:.3g} at {root + REPRODUCE_STEP:.5f}")
+            log.warning("h = %g: no marginal point at nubar %.5f: %s", h, root, reason)
+            jumps.append({"nubar": root, "below": a.growth, "above": b.growth, "reason": reason})
+            continue
+        marginal.append({**_margin_record(root, p.flow, p.k, p.sigma), "stable_side": stable_side,
+                         "growth_below": growths[0], "growth_above": growths[1]})
+    if marginal:
+        verdict = "marginal"
+    elif jumps:
+        verdict = "jump"
+    elif not scan:
+        verdict = "no steady flow"
+    elif not rated:
+        verdict = "no physical mode"
+    else:
+        verdict = "unstable" if rated[0].growth > 0 else "stable"
+    points.sort(key=lambda p: p.nubar)
+    return Critical(h, points, marginal, verdict, (lo, hi), skipped, jumps)
+
+
+FOLLOW_STEP = 0.02                     # relative step in nubar of the secant's second point (no dG/dnubar known)
+FOLLOW_MAX_STEP = 0.15                 # largest relative secant step in nubar (a flat G sends the secant far)
+FOLLOW_FLOW_TOL = 1e-7                 # relative accuracy of each flow's (h, nubar) (nubar to ~1e-8 << NUBAR_TOL)
+FOLLOW_MAX_PREDICTION = 0.5            # largest change of log nubar predicted along the curve
+FOLLOW_ITERATIONS = 10
+FOLLOW_STALL = 4                       # flows at one h without a sign change of G before giving up, unless
+FOLLOW_PROGRESS = 0.3                  # ... |G| fell by this factor at the last step (a one-sided approach)
+FOLLOW_RETREATS = 3                    # steps towards the unstable side where the first flow has no maximum
+FOLLOW_SHIFTS = 12                     # climbing steps in log k before a maximum counts as lost
+FOLLOW_HALVINGS = 2                    # halvings of the steps in h towards one h of the list
+CLIMB_STEP = 0.05                      # step in log k of the follower's k-maximisations (dispersion.climb);
+                                       # the margin's k_c is polished with steps of CLIMB_STEP / 5
+
+
+def follow(material: Material, start: dict, hs, problem: Problem = Problem(), nev: int = 2, check: bool = False,
+           **solve) -> list:
+    """The marginal curve from one marginal point along the thicknesses hs (in order), by continuation (the
+    paper's figure 4 without a full search per h): start = {h, nubar, k_c} (e.g. a record of
+    along_thickness(...).marginal with its h, or an approximate margin: with start's h first in hs it is
+    converged there). At each h the marginal nubar is found by the secant method on G(nubar) = max_k Re sigma
+    from the nubar and k_c extrapolated along the curve (log-log in h; the second point a Newton step with the
+    last margin's dG/dnubar; steps of at most FOLLOW_MAX_STEP times nubar), each G a k-maximisation climbing from the
+    k of the nearest evaluation (dispersion.climb), each flow continued from the nearest one (inverse.continued);
+    where that fails the step in h is halved (up to FOLLOW_HALVINGS times).
+    Returns one record per h reached ({h, nubar, theta_deg, nu_wall, k_c, lambda_c, sigma_im, kind,
+    evaluations}, halving points included); where the continuation is lost (no steady flow, no maximum over k
+    near the followed one, no sign change of G over FOLLOW_STALL flows: e.g. past the nose where two margins
+    meet, an unresolved mode, no convergence) the last record is {h, lost: reason} and the curve stops there.
+    Limit: it follows the one branch of the margin it starts on; check: each margin's
+    flow gets a dispersion relation over K_H_GRID / h, scouted at each k, and its record "overtaken" (None, or
+    the k and sigma of another mode that is unstable there; along_thickness scans for such modes)."""
+    flow = inverse.solve(material, start["h"], start["nubar"])
+    last = {"nubar": float(start["nubar"]), "flow": flow, "jacobian": None, "k": float(start["k_c"]),
+            "modes": dispersion.modes_at(flow, float(start["k_c"]), problem, nev, **solve)}
+    curve, records = [(float(start["h"]), float(start["nubar"]), math.log(float(start["k_c"])))], []
+    pending = [float(h) for h in reversed(list(hs))]
+    left, halvings = len(pending), 0   # h of the list still to reach; halvings count until the next is reached
+    while pending:
+        h = pending[-1]
+        try:
+            best, nubar, evaluations = _margin_at(material, h, curve, last, problem, nev, solve)
+        except (NoSteadyFlow, _Lost) as exc:
+            if halvings < FOLLOW_HALVINGS and abs(h - curve[-1][0]) > 1e-3 * h:
+                halvings += 1
+                pending.append(0.5 * (curve[-1][0] + h))
+                log.info("h = %g: %s; halving the step in h", h, exc)
+                continue
+            records.append({"h": h, "lost": str(exc)})
+            log.warning("h = %g: the marginal curve is lost (%s)", h, exc)
+            break
+        pending.pop()
+        if len(pending) < left:   # an h of the list reached (not a halving point): halvings afresh
+            left, halvings = len(pending), 0
+        growths = _reproduced(material, h, nubar, best["flow"], best["k"], best["sigma"], problem, nev, solve)
+        if not _crossing(growths):
+            lost = (f"the margin at nubar {nubar:.5f} is not reproduced by fresh spectra at k_c = {best['k']:.5g} "
+                    f"(Re sigma of the mode {growths[0]:.3g} and {growths[1]:.3g} at nubar -+ {REPRODUCE_STEP:g})")
+            records.append({"h": h, "lost": lost})
+            log.warning("h = %g: the marginal curve is lost (%s)", h, lost)
+            break
+        last = best
+        point = (h, nubar, math.log(best["k"]))
+        curve[-1:] = [curve[-1], point] if h != curve[-1][0] else [point]   # hs may begin at start's h
+        record = {"h": h, **_margin_record(nubar, best["flow"], best["k"], best["sigma"]), "evaluations": evaluations,
+                  "growth_below": growths[0], "growth_above": growths[1]}
+        if check:
+            record["overtaken"] = _overtaken(best["flow"], problem, solve)
+        records.append(record)
+    return records
+
+
+OVERTAKEN = 1e-5   # max Re sigma over the check's k grid above which another mode is unstable at a margin
+
+
+def _overtaken(flow, problem, solve):
+    """None, or {k, re, im} of the rightmost physical mode at the k of K_H_GRID / h (each scouted: whatever
+    branch) where its Re sigma exceeds OVERTAKEN at this margin's flow: a mode the follower does not see makes
+    the flow unstable there (e.g. at h 30 a longer wave). A mode that is not physical overtakes nothing."""
+    d = _relation(flow, problem, 1, solve, optimise=False)
+    ks = d.k
+    leading = dispersion.leading_sigma(d.sigma, d.kind)
+    growth = np.where(np.isfinite(leading.real), leading.real, -np.inf)
+    i = int(np.argmax(growth))
+    sigma = leading[i]
+    if not sigma.real > OVERTAKEN:
+        return None
+    log.warning("h = %g, nubar = %.5f: the margin is overtaken: Re sigma = %.4g at k = %.4g", flow.h, flow.nubar,
+                sigma.real, ks[i])
+    return {"k": float(ks[i]), "re": float(sigma.real), "im": float(abs(sigma.imag))}
+
+
+def _margin_at(material, h, curve, last, problem, nev, solve):
+    """(its evaluation, marginal nubar, evaluations) at h by the secant method from the extrapolated curve
+    ((h, nubar, log k_c) points). Each evaluation is continued from the nearest one at h (from `last`, the
+    previous h's margin, for the first): its flow and Jacobian, its modes, and its k (the extrapolated k_c for
+    the first) for a k-maximisation by climbing (_climb)."""
+    evaluations = []
+    (h1, n1, q1), (h0, n0, q0) = curve[-1], curve[-2] if len(curve) > 1 else curve[-1]
+    slope = math.log(h / h1) / math.log(h1 / h0) if h1 != h0 else 0.0   # power laws in h: log-log extrapolation
+    k_predicted = math.exp(q1 + _bounded((q1 - q0) * slope, K_WINDOW))
+
+    def growth(nubar):
+        known = min(evaluations, key=lambda e: abs(e["nubar"] - nubar), default=last)
+        f, J = inverse.continued(material, h, nubar, known["flow"], FOLLOW_FLOW_TOL, jacobian=known["jacobian"])
+        k0 = known["k"] if evaluations else k_predicted
+        local = _climb(f, (k0, known["modes"]), problem, nev, solve)
+        if local is None:
+            raise _NoMaximum(f"no maximum over k within {FOLLOW_SHIFTS} steps of {CLIMB_STEP:g} in log k from "
+                             f"k = {k0:.4g} at nubar {nubar:.5g}")
+        k, sigma, _, modes = local
+        log.info("h = %g, nubar = %.6f: max_k Re sigma = %.6g at k = %.5g (n %d, following the margin)", h, nubar,
+                 sigma.real, k, modes[0].n)
+        if not modes[0].physical:   # a margin beside an eigenvalue that does not converge means nothing
+            raise _Lost(f"the rightmost mode is {modes[0].kind} at nubar {nubar:.5g}, k {k:.4g} (n {modes[0].n})")
+        evaluations.append({"nubar": nubar, "flow": f, "jacobian": J, "k": k, "sigma": sigma, "modes": modes})
+        return sigma.real
+
+    x1 = n1 * math.exp(_bounded(math.log(n1 / n0) * slope, FOLLOW_MAX_PREDICTION))
+    dg = last.get("slope")   # dG/dnubar: the previous margin's, then the secant's
+    for retreat in range(FOLLOW_RETREATS + 1):
+        try:
+            g1 = growth(x1)
+            break
+        except _NoMaximum:   # far on the stable side the hump of Re sigma(k) can vanish: towards the unstable
+            if not dg or retreat == FOLLOW_RETREATS:
+                raise
+            x1 *= 1 + math.copysign(FOLLOW_MAX_STEP, dg)
+    for _ in range(FOLLOW_ITERATIONS + 1):
+        # converged where the next step would be below NUBAR_TOL (the second point is a Newton step with
+        # the previous margin's slope, where known)
+        step = -g1 / dg if dg else FOLLOW_STEP * x1
+        if dg and abs(step) <= NUBAR_TOL:
+            break
+        signs = {e["sigma"].real > 0 for e in evaluations}
+        converging = len(evaluations) > 1 and abs(g1) < FOLLOW_PROGRESS * abs(g0)   # from one side, fast
+        if len(evaluations) >= FOLLOW_STALL and len(signs) == 1 and not converging:
+            top = max(evaluations, key=lambda e: e["sigma"].real)
+            where = [e["nubar"] for e in evaluations]
+            raise _Lost(f"no sign change of G over {len(where)} flows (nubar {min(where):.4g}-{max(where):.4g}; "
+                        f"largest G {top['sigma'].real:.3g} at nubar {top['nubar']:.4g})"
+                        + ("" if True in signs else ": past the nose of the unstable region?"))
+        x0, g0 = x1, g1
+        x1 = x1 + _bounded(step, FOLLOW_MAX_STEP * x1)
+        if not 0.0 < x1 < material.nu_m:
+            raise _Lost(f"the secant left the density range (nubar {x1:.4g})")
+        g1 = growth(x1)
+        if g1 == g0:
+            raise _Lost("the growth rate does not change with nubar")
+        dg = (g1 - g0) / (x1 - x0)
+    else:
+        raise _Lost(f"no convergence in {FOLLOW_ITERATIONS} secant steps")
+    best = evaluations[-1]
+    best["slope"] = dg
+    polished = _climb(best["flow"], (best["k"], best["modes"]), problem, nev, solve, CLIMB_STEP / 5)
+    if polished is not None:
+        best["k"], best["sigma"], _, best["modes"] = polished
+    return best, x1, len(evaluations)
+
+
+class _Unrated(RuntimeError):
+    """A flow of the root finder where no physical mode gives G."""
+
+    def __init__(self, nubar):
+        super().__init__(f"no physical mode at nubar {nubar:.6g}")
+        self.nubar = nubar
+
+
+def _rated(point: Point) -> float:
+    """G at the point, for the root finder (never a non-finite value); _Unrated where there is none."""
+    if not math.isfinite(point.growth):
+        raise _Unrated(point.nubar)
+    return point.growth
+
+
+def _bounded(value: float, bound: float) -> float:
+    return math.copysign(min(abs(value), bound), value)
+
+
+class _Lost(RuntimeError):
+    """The continuation of the marginal curve cannot go on."""
+
+
+class _NoMaximum(_Lost):
+    """Re sigma has no local maximum over k near the followed one."""
