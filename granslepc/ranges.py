@@ -17,6 +17,7 @@ import os
 
 from .errors import InputError
 from .files import TEMP_OVERHEAD
+from .settings import N_MAX
 
 PACKING = 0.7405  # model.NU_M_LIMIT (not imported: the validation layer loads no sympy)
 # dest: (low, high, low included, high included, integer, description with units)
@@ -234,9 +235,8 @@ def arguments(a) -> None:
 
 def memory(name: str, method: str, n: int, n_max: int | None = None, order: int = 8,
            max_memory: float | None = None, hint: str = "") -> None:
-    """The largest resolution a run may reach from n (FD: up to n_max, default max(spectrum.N_MAX, n)) within
+    """The largest resolution a run may reach from n (FD: up to n_max, default max(settings.N_MAX, n)) within
     max_memory GiB (default MEMORY_FRACTION of the machine's memory); name: the option or key of n."""
-    from .stability.spectrum import N_MAX
     top = max(n, n_max or max(N_MAX, n)) if method == "fd" else n
     need = memory_needed(method, top, order)
     limit = (max_memory * 2 ** 30) if max_memory is not None else MEMORY_FRACTION * machine_memory()

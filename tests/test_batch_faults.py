@@ -26,10 +26,10 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, clean_env, mpirun, signal_one_rank
-from granslepc.jobs import runner, spec
-from granslepc.cli import commands
 from granslepc import files
+from granslepc.cli import commands
 from granslepc.io import results
+from granslepc.jobs import runner
 from test_sweep import JOB
 
 TESTS = os.path.dirname(os.path.abspath(__file__))
@@ -158,7 +158,7 @@ def test_rejected_records_are_kept_in_the_journal(sweep, tmp_path, monkeypatch, 
     open(os.path.join(parts, "task-000002.json"), "w").write("{")
     def interrupted(*args):
         raise KeyboardInterrupt
-    monkeypatch.setattr(results, "write_sweep", interrupted)
+    monkeypatch.setattr(runner, "write_sweep", interrupted)
     assert sweep[1](out, "--resume") == 130 and computed[-1:] == [2]
     assert os.listdir(os.path.join(parts, "rejected")) == ["task-000002.json"]
     assert open(os.path.join(parts, "rejected", "task-000002.json")).read() == "{"

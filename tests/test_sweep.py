@@ -12,11 +12,10 @@ import pytest
 
 from conftest import POINT_B, assert_conventions, clean_env, flow, gone, mpirun, point_b_job
 from granslepc.cli import commands
-from granslepc.studies import dispersion
-from granslepc.jobs import spec
-from granslepc.io import results
+from granslepc.jobs import output, spec
 from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
+from granslepc.studies import dispersion
 
 JOB = point_b_job([POINT_B[0]])
 
@@ -63,7 +62,7 @@ def test_the_solver_grid_of_a_job_reaches_the_solves_and_the_file(tmp_path):
     assert spec.parse(JOB).solver["grid"] == spectrum.GRID == "adapted"
     work = spec.parse(JOB + 'grid = "malik"\n')
     assert work.solver["grid"] == "malik"
-    results.write_sweep(str(tmp_path / "out.h5"), work, {}, {})
+    output.write_sweep(str(tmp_path / "out.h5"), work, {}, {})
     assert xr.open_dataset(tmp_path / "out.h5", engine="h5netcdf").attrs["grid"] == "malik"
 
 
@@ -197,7 +196,7 @@ def test_critical_records_written_with_missing_tasks_marked_and_plotted(tmp_path
     records = {1: {"index": 1, "kind": "critical", "status": "done", "verdict": "marginal", "marginal": marginal,
                    "scan": [], "seconds": 1.0}}
     out = tmp_path / "crit.h5"
-    results.write_sweep(str(out), work, records, {})
+    output.write_sweep(str(out), work, records, {})
     ds = xr.open_dataset(out, engine="h5netcdf")
     assert ds.critical_status.values.tolist() == [-1, 0] and ds.critical_message.values[0] == "missing: not run"
     assert ds.verdict.values.tolist() == ["missing", "marginal"]

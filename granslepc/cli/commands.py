@@ -10,7 +10,6 @@ to PETSc's options database.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import functools
 import json
 import logging
@@ -21,9 +20,10 @@ import sys
 import time
 
 from .. import __version__, files, ranges
-from ..numerics import petsc as petsc_env, threads
-from ..io import results
 from ..errors import InputError
+from ..io import results
+from ..numerics import petsc as petsc_env, threads
+from ..settings import DEFAULT, N_MAX, N_MAX_MDCHEB
 
 PETSC_PREFIXES = ("-eps_", "-st_", "-pc_", "-ksp_", "-mat_", "-log", "-options_", "-malloc", "-info", "-bv_", "-ds_",
                   "-rg_", "-fn_")
@@ -115,25 +115,25 @@ def _atlas_args(p):
 
 def _solver_args(p, nev: int):
     """The discretization and mode-finder settings shared by spectrum, dispersion and critical."""
-    from ..stability.spectrum import GRID, GRIDS, N_MAX, N_MAX_MDCHEB, SCOUT_N, SIGMA_TOL
+    from ..stability.spectrum import GRIDS
     g = p.add_argument_group("stability problem and discretization")
     g.add_argument("--nev", type=int, default=nev, help=f"rightmost isolated modes wanted (default {nev})")
-    g.add_argument("--n", type=int, default=400, help="first resolution, grid points (default 400)")
-    g.add_argument("--sigma-tol", type=float, default=SIGMA_TOL,
-                   help=f"target on |sigma(n) - sigma(n/1.5)| / |sigma| (default {SIGMA_TOL:g}); n grows by 1.5 "
-                        "until every reported mode meets it")
+    g.add_argument("--n", type=int, default=DEFAULT.n, help=f"first resolution, grid points (default {DEFAULT.n})")
+    g.add_argument("--sigma-tol", type=float, default=DEFAULT.sigma_tol,
+                   help=f"target on |sigma(n) - sigma(n/1.5)| / |sigma| (default {DEFAULT.sigma_tol:g}); n grows "
+                        "by 1.5 until every reported mode meets it")
     g.add_argument("--n-max", type=int,
                    help=f"bound of the resolution (default max({N_MAX}, n); mdcheb: max({N_MAX_MDCHEB}, n))")
-    g.add_argument("--scout-n", type=int, default=SCOUT_N,
-                   help=f"points of the dense scout that locates the candidates (default {SCOUT_N})")
-    g.add_argument("--method", default="fd", choices=ranges.CHOICES["method"],
+    g.add_argument("--scout-n", type=int, default=DEFAULT.scout_n,
+                   help=f"points of the dense scout that locates the candidates (default {DEFAULT.scout_n})")
+    g.add_argument("--method", default=DEFAULT.method, choices=ranges.CHOICES["method"],
                    help="fd: sparse FD + SLEPc (default); cheb: dense Chebyshev collocation (the paper's); "
                         "mdcheb: dense Chebyshev collocation on subdomains split at the free surface")
-    g.add_argument("--order", type=int, default=8, choices=ranges.CHOICES["order"],
-                   help="finite-difference order (default 8)")
-    g.add_argument("--grid", default=GRID, choices=GRIDS,
+    g.add_argument("--order", type=int, default=DEFAULT.order, choices=ranges.CHOICES["order"],
+                   help=f"finite-difference order (default {DEFAULT.order})")
+    g.add_argument("--grid", default=DEFAULT.grid, choices=GRIDS,
                    help=f"map of the points: malik (eq 4.9) or adapted (clustered where the base flow varies: "
-                        f"sharp free surfaces of dense flows; default {GRID})")
+                        f"sharp free surfaces of dense flows; default {DEFAULT.grid})")
     g.add_argument("--farfield", default="exact", choices=ranges.CHOICES["farfield"],
                    help="exact: decaying subspace (default); paper: d/dz = -k")
     g.add_argument("--max-memory", type=float, metavar="GIB",
@@ -249,7 +249,7 @@ def build_parser():
     dp = sub.add_parser("demo", help="the paper's point B (e 0.6, phi 0.05, h 12.8, nubar 0.13, k 0.2)")
     dp.add_argument("-o", "--output-dir", default="demo-output",
                     help="path of the folder for demo.h5 and demo.png (default demo-output)")
-    dp.add_argument("--n", type=int, default=400, help="grid points (default 400)")
+    dp.add_argument("--n", type=int, default=DEFAULT.n, help=f"grid points (default {DEFAULT.n})")
     _annotate(p)
     return p
 

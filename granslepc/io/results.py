@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputError
-from ..files import atomic_path, atomic_write
+from ..files import atomic_path
 
 
 def provenance(extra: dict | None = None) -> dict:
@@ -38,7 +38,6 @@ def provenance(extra: dict | None = None) -> dict:
 
 
 SIGMA_UNITS = "sqrt(g/d)"
-MARGIN_KINDS = ("propagating", "stationary", "continuum")   # a margin's kind (critical), flagged 0, 1, 2 in files
 SPECTRUM_TITLE, ATLAS_TITLE, SWEEP_TITLE, MODE_TITLE = ("granslepc spectrum", "granslepc atlas", "granslepc sweep",
                                                         "granslepc mode")
 
@@ -251,155 +250,7 @@ def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
                 ds.dims[1].attach_scale(z)
 
 
-def write_sweep(path: str, job, records: dict, params: dict) -> None:
-    """A sweep's results as one netCDF4-style HDF5 file that xarray opens directly
-    (``xarray.open_dataset(path, engine="h5netcdf")``): sigma (complex), error, kind and n over the flow grid
-    (h, nubar or theta, nu_wall), k and mode; the flows, the most dangerous modes, per-task status and
-    message; the critical searches over h_critical (and crossing); the job file, versions and parameters as
-    attributes. Written atomically (temporary name, then rename)."""
-    import xarray as xr
-    from ..jobs.runner import STATUS
-    from ..stability.spectrum import KINDS
-    data, coords = {}, {}
-    attrs = {"title": SWEEP_TITLE, "job_toml": job.text,
-             "task_seconds": json.dumps({str(i): r.get("seconds") for i, r in sorted(records.items())}), "status_codes": " ".join(s.replace(" ", "_") for s in STATUS),
-             "conventions_note": "sigma: growth rate + i frequency of exp(sigma t + i k y); Im >= 0 (the conjugate "
-                                 "is the mirror mode)",
-             **{k: (json.dumps(v) if isinstance(v, (dict, list, tuple)) or v is None else v)
-                for k, v in provenance({**params, **dataclasses.asdict(job.material), **job.solver,
-                                        **dataclasses.asdict(job.problem)}).items()}}
-    flow_tasks = [t for t in job.tasks if t.kind == "flow"]
-    if job.grid is not None:
-        (a, xs), (b, ys) = job.grid
-        dims = (a, b)
-        shape = (len(xs), len(ys))
-        coords.update({a: (a, xs, _flow_attrs(a)), b: (b, ys, _flow_attrs(b)),
-                       "k": ("k", job.k, {"units": "1/d", "long_name": "transverse wavenumber"}),
-                       "mode": ("mode", np.arange(job.nev), {"long_name": "mode index, rightmost first"})})
-        # oblique jobs: a kx axis before k (modes exp(sigma t + i kx x + i k y))
-        axes, per_flow = (("k", "mode"), (len(job.k), job.nev)) if job.kx is None else \
-            (("kx", "k", "mode"), (len(job.kx), len(job.k), job.nev))
-        if job.kx is not None:
-            coords["kx"] = ("kx", job.kx, {"units": "1/d", "long_name": "streamwise wavenumber"})
-        sigma = np.full(shape + per_flow, np.nan + 1j * np.nan)
-        error = np.full(shape + per_flow, np.nan)
-        kind = np.full(shape + per_flow, -1, dtype=np.int8)
-        n = np.zeros(shape + per_flow, dtype=np.int32)
-        status, message = _statuses(flow_tasks, records, shape)
-        flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
-        best = {name: np.full(shape, np.nan) for name in ("kx_max", "k_max", "growth_max", "frequency_max",
-                                                          "k_max_transverse", "growth_max_transverse",
-                                                          "frequency_max_transverse")}
-        for t in flow_tasks:
-            at = tuple(t.params["at"])
-            r = records.get(t.index, {})
-            if "flow" in r:
-                f = r["flow"]
-                for key, name in (("theta_deg", "theta_deg"), ("nu_wall", "nu_wall_value"), ("h", "h_value"),
-                                  ("nubar", "nubar_value")):
-                    flow_values[name][at] = f[key]
-            if "sigma" in r:
-                pairs = np.array(r["sigma"], dtype=float).reshape(per_flow + (2,))
-                sigma[at] = pairs[..., 0] + 1j * pairs[..., 1]
-                error[at] = np.array([np.nan if v is None else v for v in r["error"]]).reshape(per_flow)
-                kind[at] = np.array(r["mode_kind"]).reshape(per_flow)
-                n[at] = np.array(r["n"]).reshape(per_flow)
-                md = r["most_dangerous"]
-                for key, name in (("kx", "kx_max"), ("k", "k_max"), ("re", "growth_max"), ("im", "frequency_max")):
-                    best[name][at] = np.nan if md.get(key, 0.0) is None else md.get(key, 0.0)
-                    if key != "kx" and md.get("transverse"):   # oblique jobs: the kx = 0 optimum beside it
-                        value = md["transverse"].get(key)
-                        best[f"{name}_transverse"][at] = np.nan if value is None else value
-        full = dims + axes
-        data["sigma"] = (full, sigma, {"units": SIGMA_UNITS, "long_name": "eigenvalue: growth rate + i frequency"})
-        data["error"] = (full, error, {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)|"})
-        data["kind"] = (full, kind, {"long_name": "mode kind (-1: no mode)", "flag_values": np.arange(-1, len(KINDS), dtype=np.int8),
-                                     "flag_meanings": "none " + " ".join(KINDS)})
-        data["n"] = (full, n, {"long_name": "grid points of the mode's final resolution", "units": "1"})
-        data["status"] = (dims, status, {"long_name": "task status (-1: not run)",
-                                         "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
-                                         "flag_meanings": "missing " + " ".join(s.replace(" ", "_") for s in STATUS)})
-        data["message"] = (dims, message.astype(str), {"long_name": "why a task is not done"})
-        units = {"theta_deg": "degree", "nu_wall_value": "1", "h_value": "d", "nubar_value": "1"}
-        for name, values in flow_values.items():
-            data[name] = (dims, values, {"units": units[name], "long_name": f"base flow {name.replace('_value', '')}"})
-        data["k_max"] = (dims, best["k_max"], {"units": "1/d", "long_name": "k of the most dangerous mode"})
-        if job.kx is not None:
-            data["kx_max"] = (dims, best["kx_max"], {"units": "1/d", "long_name": "kx of the most dangerous mode"})
-        data["growth_max"] = (dims, best["growth_max"], {"units": SIGMA_UNITS,
-                                                       "long_name": "max Re sigma over k (and kx)"})
-        data["frequency_max"] = (dims, best["frequency_max"], {"units": SIGMA_UNITS,
-                                                             "long_name": "Im sigma of the most dangerous mode"})
-        if job.kx is not None:
-            for name, units, long_name in (("k_max", "1/d", "k of the most dangerous transverse mode"),
-                                           ("growth_max", SIGMA_UNITS, "max Re sigma over k at kx = 0"),
-                                           ("frequency_max", SIGMA_UNITS,
-                                            "Im sigma of the most dangerous transverse mode")):
-                data[f"{name}_transverse"] = (dims, best[f"{name}_transverse"], {"units": units,
-                                                                                 "long_name": long_name})
-    crit_tasks = [t for t in job.tasks if t.kind == "critical"]
-    if crit_tasks:
-        hs = np.array([t.params["h"] for t in crit_tasks])
-        crossings = max([len((records.get(t.index) or {}).get("marginal") or []) for t in crit_tasks] + [1])
-        coords["h_critical"] = ("h_critical", hs, {"units": "d", "long_name": "thickness of the critical search"})
-        coords["crossing"] = ("crossing", np.arange(crossings), {"long_name": "marginal point index, by nubar"})
-        fields = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree", "marginal inclination"),
-                  "nu_wall": ("1", "marginal wall density"), "k_c": ("1/d", "critical wavenumber"),
-                  "lambda_c": ("d", "critical wavelength 2 pi / k_c"),
-                  "sigma_im": (SIGMA_UNITS, "frequency of the marginal mode")}
-        values = {name: np.full((hs.size, crossings), np.nan) for name in fields}
-        stationary = np.full((hs.size, crossings), -1, dtype=np.int8)
-        stable_below = np.full((hs.size, crossings), -1, dtype=np.int8)
-        verdict = np.full(hs.size, "missing", dtype=object)
-        cstatus, cmessage = _statuses(crit_tasks, records, hs.shape)
-        for i, t in enumerate(crit_tasks):
-            r = records.get(t.index)
-            if r is None:
-                continue
-            verdict[i] = r.get("verdict", r["status"])
-            for j, m in enumerate(r.get("marginal") or []):
-                for name in fields:
-                    values[name][i, j] = m[name]
-                stationary[i, j] = MARGIN_KINDS.index(m["kind"])
-                stable_below[i, j] = m["stable_side"] == "below"
-        for name, (unit, long_name) in fields.items():
-            data[f"marginal_{name}"] = (("h_critical", "crossing"), values[name], {"units": unit, "long_name": long_name})
-        data["marginal_stationary"] = (("h_critical", "crossing"), stationary,
-                                       {"long_name": "marginal mode stationary (1), propagating (0) or merging "
-                                                     "into the continuum at sigma -> 0 (2); -1: none",
-                                        "flag_values": np.arange(-1, len(MARGIN_KINDS), dtype=np.int8),
-                                        "flag_meanings": "none " + " ".join(MARGIN_KINDS)})
-        data["marginal_stable_below"] = (("h_critical", "crossing"), stable_below,
-                                         {"long_name": "flows stable below (1) or above (0) the marginal nubar; -1: none",
-                                          "flag_values": np.array([-1, 0, 1], dtype=np.int8),
-                                          "flag_meanings": "none stable_above stable_below"})
-        data["verdict"] = (("h_critical",), verdict.astype(str),
-                           {"long_name": "marginal | stable | unstable | jump | no steady flow | no physical mode"})
-        data["critical_status"] = (("h_critical",), cstatus, {"long_name": "task status (-1: not run)",
-                                                              "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
-                                                              "flag_meanings": "missing " + " ".join(
-                                                                  s.replace(" ", "_") for s in STATUS)})
-        data["critical_message"] = (("h_critical",), cmessage.astype(str), {"long_name": "why a task is not done"})
-        data["critical_scan"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("scan")
-                                                 for t in crit_tasks}), {"long_name": "every flow evaluated (JSON)"})
-        data["critical_through"] = ((), json.dumps({str(t.params["h"]): [m.get("through") for m in
-                                                                         (records.get(t.index) or {}).get("marginal")
-                                                                         or []] for t in crit_tasks}),
-                                    {"long_name": "per margin of kind continuum (or found through a jump): the "
-                                                  "mode followed through the jump (JSON)"})
-        data["critical_jumps"] = ((), json.dumps({str(t.params["h"]): (records.get(t.index) or {}).get("jumps")
-                                                  for t in crit_tasks}),
-                                  {"long_name": "sign changes of max_k Re sigma that are jumps between mode branches "
-                                                "(no marginal point; JSON)"})
-    follow_tasks = [t for t in job.tasks if t.kind == "follow"]
-    if follow_tasks:
-        _curves(data, coords, job, follow_tasks, records)
-    ds = xr.Dataset({k: xr.Variable(*v) for k, v in cf_variables(data).items()},
-                    coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
-    atomic_write(path, _netcdf_image(ds))
-
-
-def _netcdf_image(ds) -> bytes:
+def netcdf_image(ds) -> bytes:
     """The bytes of `ds` as a netCDF4-style HDF5 file, built in memory: the file is then written by plain
     Python (a full disk is an OSError naming the file, not a failure inside HDF5, which crashes at exit)."""
     import io
@@ -410,95 +261,6 @@ def _netcdf_image(ds) -> bytes:
     with h5netcdf.File(image, "w", invalid_netcdf=True) as fh:
         ds.dump_to_store(H5NetCDFStore(fh))
     return image.getvalue()
-
-
-CURVE_FIELDS = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree", "marginal inclination"),
-                "nu_wall": ("1", "marginal wall density"), "k_c": ("1/d", "critical wavenumber"),
-                "lambda_c": ("d", "critical wavelength 2 pi / k_c"),
-                "sigma_im": (SIGMA_UNITS, "frequency of the marginal mode")}
-
-
-def _curves(data, coords, job, tasks, records):
-    """The [marginal] branches (critical.follow) over (margin, h_curve): h_curve holds the job's h and every
-    h a branch reached (its halved steps included); NaN where a branch did not reach an h."""
-    from ..jobs.runner import STATUS
-    reached = [r for t in tasks for r in (records.get(t.index) or {}).get("curve", []) if "lost" not in r]
-    hs = np.array(sorted(set(job.marginal_h) | {s["h"] for s in job.marginal_starts} | {r["h"] for r in reached}))
-    shape = (len(job.marginal_starts), hs.size)
-    coords["margin"] = ("margin", np.arange(shape[0]), {"long_name": "index of the [marginal] start"})
-    coords["h_curve"] = ("h_curve", hs, {"units": "d", "long_name": "thickness along the marginal curve"})
-    coords["direction"] = ("direction", np.array(["up", "down"]), {"long_name": "followed towards larger or "
-                                                                                "smaller h"})
-    values = {name: np.full(shape, np.nan) for name in CURVE_FIELDS}
-    stationary = np.full(shape, -1, dtype=np.int8)
-    evaluations = np.zeros(shape, dtype=np.int32)
-    overtaken = {key: np.full(shape, np.nan) for key in ("k", "re", "im")}   # NaN: not checked or none
-    status, message = _statuses(tasks, records, (shape[0], 2))
-    present = {tuple(t.params["at"]) for t in tasks}
-    for at in np.ndindex(shape[0], 2):
-        if at not in present:
-            message[at] = "no task: no h of the list on that side of the start"
-    lost_h = np.full((shape[0], 2), np.nan)
-    for t in tasks:
-        i, j = t.params["at"]
-        for r in (records.get(t.index) or {}).get("curve", []):
-            if "lost" in r:
-                lost_h[i, j] = r["h"]
-                continue
-            at = (i, int(np.searchsorted(hs, r["h"])))
-            for name in CURVE_FIELDS:
-                values[name][at] = r[name]
-            stationary[at] = r["kind"] == "stationary"
-            evaluations[at] = r["evaluations"]
-            for key in overtaken:
-                overtaken[key][at] = (r.get("overtaken") or {}).get(key, np.nan)
-    dims = ("margin", "h_curve")
-    for name, (unit, long_name) in CURVE_FIELDS.items():
-        data[f"curve_{name}"] = (dims, values[name], {"units": unit, "long_name": long_name})
-    data["curve_stationary"] = (dims, stationary, {"long_name": "marginal mode stationary (1) or propagating (0); "
-                                                                "-1: not reached",
-                                                   "flag_values": np.array([-1, 0, 1], dtype=np.int8),
-                                                   "flag_meanings": "none propagating stationary"})
-    data["curve_evaluations"] = (dims, evaluations, {"units": "1", "long_name": "flows evaluated for the secant "
-                                                                                "in nubar (0: not reached)"})
-    for key, unit, long_name in (("k", "1/d", "wavenumber"), ("re", SIGMA_UNITS, "growth rate"),
-                                 ("im", SIGMA_UNITS, "frequency")):
-        data[f"curve_overtaken_{key}"] = (dims, overtaken[key], {"units": unit, "long_name": (
-            f"{long_name} of another mode unstable at the margin's flow ([marginal] check; NaN: none or not "
-            "checked)")})
-    data["curve_checked"] = ((), np.int8(job.marginal_check), {"long_name": "1: each margin checked for other "
-                                                                           "unstable modes ([marginal] check)"})
-    for key, unit in (("h", "d"), ("nubar", "1"), ("k_c", "1/d")):
-        data[f"curve_start_{key}"] = (("margin",), np.array([s[key] for s in job.marginal_starts]),
-                                      {"units": unit, "long_name": f"{key} of the start (an approximate margin)"})
-    data["curve_lost_h"] = (("margin", "direction"), lost_h, {"units": "d", "long_name": "thickness where the "
-                                                                                        "continuation was lost (NaN: "
-                                                                                        "not lost)"})
-    data["curve_status"] = (("margin", "direction"), status, {"long_name": "task status (-1: not run or no task)",
-                                                              "flag_values": np.arange(-1, len(STATUS), dtype=np.int8),
-                                                              "flag_meanings": "missing " + " ".join(
-                                                                  s.replace(" ", "_") for s in STATUS)})
-    data["curve_message"] = (("margin", "direction"), message.astype(str), {"long_name": "why the branch stopped"})
-
-
-def _statuses(tasks, records, shape):
-    """(status code, message) arrays of `shape` at each task's grid position ("at"); -1: never run."""
-    from ..jobs.runner import STATUS
-    status = np.full(shape, -1, dtype=np.int8)
-    message = np.full(shape, "missing: not run", dtype=object)
-    for t in tasks:
-        r = records.get(t.index)
-        if r is not None:
-            at = tuple(t.params["at"])
-            status[at], message[at] = STATUS.index(r["status"]), r.get("message", "")
-    return status, message
-
-
-def _flow_attrs(name):
-    return {"h": {"units": "d", "long_name": "flow thickness (1 % of the maximum density)"},
-            "nubar": {"units": "1", "long_name": "mean solid fraction over [0, h]"},
-            "theta": {"units": "degree", "long_name": "inclination"},
-            "nu_wall": {"units": "1", "long_name": "solid fraction at the plane nu0(0)"}}[name]
 
 
 def write_mode(path: str, mode, params: dict) -> None:

@@ -1,5 +1,5 @@
 """Batch sweeps: the tasks of a job (granslepc.jobs.spec) over MPI groups, each finished task journaled at once,
-resumable, assembled into one HDF5 file (results.write_sweep).
+resumable, assembled into one HDF5 file (jobs.output.write_sweep).
 
 One writer per output: rank 0 holds the lock OUT.lock (flock; host, pid and start time inside) for the whole
 run; a second run on OUT is refused (JobError naming the holder) or, with ``wait=True``, waits for it.
@@ -28,15 +28,15 @@ import traceback
 import numpy as np
 
 from .. import __version__, files, parallel
-from ..studies import critical, dispersion, oblique
 from ..flows import inverse
-from ..io import results
 from ..flows.baseflow import NoSteadyFlow
-from .spec import Job, JobError, Task
+from ..io import results
+from ..studies import critical, dispersion, oblique
+from .output import write_sweep
+from .spec import STATUS, Job, JobError, Task
 
 log = logging.getLogger(__name__)
 
-STATUS = ("done", "no steady flow", "not converged", "failed")
 
 
 LOCK_POLL = 5.0    # seconds between two looks at a held lock (wait=True)
@@ -294,7 +294,7 @@ def run(job: Job, output: str, comm=None, ranks_per_task: int = 1, resume: bool 
         records = {**kept, **_journaled(job, output, [t.index for t in todo])}
         _warn_failures(records)
         try:
-            results.write_sweep(output, job, records, {**provenance, "runs": _contributors(records, this)})
+            write_sweep(output, job, records, {**provenance, "runs": _contributors(records, this)})
         except OSError as exc:
             if exc.errno in files.DISK_FULL:
                 raise OSError(exc.errno, f"{exc.strerror}; the journal {journal_dir(output)} is intact: free "

@@ -43,12 +43,15 @@ import tomllib
 
 import numpy as np
 
-from ..studies import critical
-from ..stability import spectrum
 from .. import ranges
-from ..studies.dispersion import Problem
 from ..errors import InputError
 from ..physics.model import Material
+from ..settings import DEFAULT
+from ..stability import spectrum
+from ..studies import critical
+from ..studies.dispersion import Problem
+
+STATUS = ("done", "no steady flow", "not converged", "failed")   # a task record's status (its index in files)
 
 SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "bulk_viscosity", "paper_typos"},
             "flows": {"h", "nubar", "theta", "nu_wall"},
@@ -265,8 +268,7 @@ def _solver(data):
     the memory its largest resolution needs), and the [mechanism] scales."""
     s = dict(data.get("solver", {}))
     farfield = _chosen("solver", "farfield", s.pop("farfield", "exact"))
-    solver = {"n": 400, "method": "fd", "order": 8, "sigma_tol": spectrum.SIGMA_TOL, "n_max": None,
-              "scout_n": spectrum.SCOUT_N, "grid": spectrum.GRID}
+    solver = dataclasses.asdict(DEFAULT)
     solver.update(s)
     for key in ("method", "order", "grid"):
         _chosen("solver", key, solver[key])

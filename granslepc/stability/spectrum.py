@@ -36,21 +36,16 @@ import math
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..numerics import discretization, grid, eigensolvers
 from .. import ranges
 from ..errors import InputError
-from .problem import StabilityProblem, V
+from ..numerics import discretization, eigensolvers, grid
+from ..settings import GRID, N_MAX, N_MAX_MDCHEB, N_START, SCOUT_N, SIGMA_FLOOR, SIGMA_TOL
+from .problem import V, StabilityProblem
 
 GROWTH = 1.5              # resolution step, and n / n_coarse of the error estimate
-SIGMA_TOL = 1e-8          # default target on |sigma(n) - sigma(n / GROWTH)| / max(|sigma|, SIGMA_FLOOR)
-SIGMA_FLOOR = 0.01        # below this |sigma| the target is absolute (sigma_tol SIGMA_FLOOR): e.g. a stationary
-                          # marginal mode, sigma -> 0, is resolved in absolute terms
-N_START = 400             # default first resolution
-N_MAX = 5000              # default bound of the resolution (levels 400 ... 4557)
-N_MAX_MDCHEB = 800        # ... for 'mdcheb' (dense: its LU costs n^3; it converges to ~1e-9 by n 300-500)
 EIGENFUNCTION_MATCH = 0.99
 MOTION_FRACTION = 1e-6
-SCOUT_N, SCOUT_ORDER = 100, 6
+SCOUT_ORDER = 6
 SURFACE_LEVELS = (0.99, 0.9, 0.5, 1e-2, 1e-4)  # nu0 / max nu0 at the 'mdcheb' interfaces of the surface layer
 BULK_LENGTH = 4.0         # d: the longest 'mdcheb' subdomain below the surface layer
 SCOUT_EXTRA = 6           # candidates beyond 2 nev
@@ -68,7 +63,6 @@ ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its e
 LOCATED = 0.1             # ... where that error is below LOCATED |sigma| (else the mode is just spurious)
 OFFSET = 1e-4             # a refinement aims OFFSET |sigma| off the previous value (an LU at an eigenvalue is singular)
 GRIDS = ranges.CHOICES["grid"]
-GRID = "adapted"          # default map s -> z (Setup.mapping)
 ADAPTED_SHARE = 0.5       # share of the points that follow the base flow on the adapted grid
 ADAPTED_DILUTE = 1e-3     # nu0 / max nu0 below which the monitor no longer follows the density's fall
 ADAPTED_CLUSTERS = 16     # the clusters they form

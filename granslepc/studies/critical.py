@@ -34,6 +34,8 @@ from ..physics.model import Material
 
 log = logging.getLogger(__name__)
 
+MARGIN_KINDS = ("propagating", "stationary", "continuum")   # a margin's kind, flagged 0, 1, 2 in sweep files
+
 K_H_GRID = np.geomspace(0.2, 8.0, 9)   # k h of the fresh dispersion relations (lambda / h from 0.8 to 31)
 K_H_SCOUT = 2.5                        # ... scouted at the grid k nearest this k h (the paper: lambda_c ~ 2.5 h)
 K_WINDOW = 0.35                        # half-width in log k of the continued k-maximisation

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import xarray as xr
 
-from granslepc.io import results
+from granslepc.studies.critical import MARGIN_KINDS
 
 
 def summary(path: str) -> str:
@@ -31,7 +31,7 @@ def summary(path: str) -> str:
         if not rows:
             lines.append(f"| {h:g} | {verdict} | - | - | - | - | - | - |")
         for j in rows:
-            kind = results.MARGIN_KINDS[ds.marginal_stationary.values[i, j]]
+            kind = MARGIN_KINDS[ds.marginal_stationary.values[i, j]]
             lines.append(f"| {h:g} | {verdict} | {ds.marginal_nubar.values[i, j]:.5f} | {kind} | "
                          f"{ds.marginal_k_c.values[i, j]:.4g} | {ds.marginal_lambda_c.values[i, j] / h:.3g} | "
                          f"{ds.marginal_sigma_im.values[i, j]:.4g} | "
