@@ -6,7 +6,6 @@ import pytest
 from conftest import POINT_B, flow
 from granslepc.flows import baseflow, inverse
 from granslepc.physics import model
-from granslepc.physics import linearization as lin
 from granslepc.physics.model import Material
 
 

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from granslepc.physics import codegen
-from granslepc.physics import linearization as lin
+from granslepc.physics import codegen, linearization as lin
 
 
 @pytest.mark.parametrize("real", [True, False])

@@ -5,9 +5,9 @@ import math
 import pytest
 
 from conftest import synthetic_line
-from granslepc.studies import critical, dispersion
 from granslepc.flows import inverse
 from granslepc.physics.model import Material
+from granslepc.studies import critical, dispersion
 
 SOLVE = {"n": 300, "sigma_tol": 1e-4}   # relative to max(|sigma|, 0.01): 1e-6 absolute at least
 

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 
 import paper_appendix
-from granslepc.physics import linearization as lin
-from granslepc.physics import model
+from granslepc.physics import linearization as lin, model
 from granslepc.physics.model import Material
 
 rng = np.random.default_rng(7)

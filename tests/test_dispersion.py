@@ -8,9 +8,9 @@ import pytest
 
 from conftest import POINT_B, flow
 from granslepc.cli import commands
-from granslepc.studies import dispersion
 from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
+from granslepc.studies import dispersion
 
 
 @pytest.fixture(scope="module")

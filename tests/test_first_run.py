@@ -13,11 +13,11 @@ import pytest
 import sympy as sp
 
 import granslepc
-from granslepc.flows import atlas, baseflow, inverse
-from granslepc.physics import codegen
-from granslepc.numerics import threads
-from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.errors import InputError
+from granslepc.flows import atlas, baseflow, inverse
+from granslepc.flows.baseflow import NoSteadyFlow
+from granslepc.numerics import threads
+from granslepc.physics import codegen
 from granslepc.physics.model import Material
 
 from conftest import POINT_B, clean_env

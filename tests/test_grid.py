@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, flow
-from granslepc.numerics import grid, eigensolvers
-from granslepc.stability import spectrum
 from granslepc.errors import InputError
+from granslepc.numerics import eigensolvers, grid
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
 
 SIGMA_B = 0.0589805999857 + 0.0716660664630j   # point B, k 0.2 (known to 1e-10)

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from conftest import synthetic_line
-from granslepc.jobs import runner
-from granslepc.studies import critical, dispersion
 from granslepc.flows import inverse
-from granslepc.stability import spectrum
+from granslepc.jobs import runner
 from granslepc.physics.model import Material
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
+from granslepc.studies import critical, dispersion
 
 
 def _level(sigmas, n):

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from granslepc.stability import adjoint, mechanisms, spectrum
 from granslepc.physics.governing import MECHANISMS
+from granslepc.stability import adjoint, mechanisms, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B, flow

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import POINT_B, flow
 
-from granslepc.numerics import discretization, multidomain, eigensolvers
-from granslepc.stability import spectrum
 from granslepc.errors import InputError
+from granslepc.numerics import discretization, eigensolvers, multidomain
+from granslepc.stability import spectrum
 from granslepc.stability.problem import BoundaryRow, StabilityProblem
 
 # (theta, nu0(0)) of the dense flow h 12.8, nubar 0.224 (from the (h, nubar) inversion; the test checks them)

@@ -5,9 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import STATIONARY, flow
-from granslepc.physics import linearization as lin
-from granslepc.physics import model
 from granslepc.checks import sampled_derivatives as sd
+from granslepc.physics import linearization as lin, model
 from granslepc.stability.problem import StabilityProblem
 
 

@@ -1,8 +1,8 @@
 """granslepc.numerics.threads: the BLAS thread count is set, reported and validated."""
 import pytest
 
-from granslepc.numerics import threads
 from granslepc.errors import InputError
+from granslepc.numerics import threads
 
 
 def test_limit_sets_and_reports_the_blas_threads():

@@ -16,12 +16,12 @@ import pytest
 
 import granslepc
 from conftest import POINT_B, clean_env, mpirun, point_b_job, signal_one_rank
-from granslepc.jobs import runner, spec as job
-from granslepc.cli import commands
-from granslepc.numerics import discretization, finite_difference, petsc
 from granslepc import ranges
-from granslepc.flows.baseflow import NoSteadyFlow
+from granslepc.cli import commands
 from granslepc.errors import InputError
+from granslepc.flows.baseflow import NoSteadyFlow
+from granslepc.jobs import runner, spec as job
+from granslepc.numerics import discretization, finite_difference, petsc
 
 FLOWS = "[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2]\n"
 

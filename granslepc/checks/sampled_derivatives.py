@@ -23,12 +23,10 @@ import hashlib
 import numpy as np
 import sympy as sp
 
-from ..physics import codegen, model
-from ..numerics import discretization, eigensolvers
-from ..stability import spectrum
-from ..physics import governing as g
-from ..physics import linearization as lin
 from ..errors import InputError
+from ..numerics import discretization, eigensolvers
+from ..physics import codegen, governing as g, linearization as lin, model
+from ..stability import spectrum
 from ..stability.problem import WALL_REPLACES, BoundaryRow, StabilityProblem
 
 BASE_FIELDS = {"nu0": lin.NU, "u0": lin.U, "T0": lin.T}   # sampled fields: name -> state symbol

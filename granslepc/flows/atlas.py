@@ -29,10 +29,10 @@ import math
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from . import baseflow
-from .baseflow import NoSteadyFlow
 from ..errors import InputError
 from ..physics.model import Material
+from . import baseflow
+from .baseflow import NoSteadyFlow
 
 STATUS = ("flow",) + baseflow.REASONS + ("failed",)
 QUANTITIES = ("h", "nubar", "u_slip", "T_wall", "nu_max", "z_nu_max", "dnu_wall")

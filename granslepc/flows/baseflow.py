@@ -21,10 +21,8 @@ import sympy as sp
 from scipy.integrate import ode, solve_ivp
 from scipy.optimize import brentq
 
-from ..physics import codegen
-from ..physics import linearization as lin
-from ..physics import model
 from ..errors import InputError
+from ..physics import codegen, linearization as lin, model
 from ..physics.model import Material
 
 NU_CUT = 1e-9          # nu0 / nu0(0) where the far field starts

@@ -20,13 +20,13 @@ import zipfile
 
 import numpy as np
 
-from . import atlas, baseflow
-from ..physics import codegen
 from .. import parallel
+from ..errors import InputError
+from ..physics import codegen
+from ..physics.model import Material
+from . import atlas, baseflow
 from .atlas import Grid
 from .baseflow import BaseFlow, NoSteadyFlow
-from ..errors import InputError
-from ..physics.model import Material
 
 log = logging.getLogger(__name__)
 

@@ -21,8 +21,8 @@ import scipy.linalg
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from . import petsc
 from ..errors import InputError
+from . import petsc
 
 DIRECT_SOLVERS = ("auto", "petsc", "mumps", "superlu_dist")
 # auto: PETSc's own sequential LU on one rank (reverse Cuthill-McKee ordering: the FD matrices are banded;

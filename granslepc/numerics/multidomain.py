@@ -20,8 +20,8 @@ import dataclasses
 import numpy as np
 import scipy.sparse as sps
 
-from . import chebyshev
 from ..errors import InputError
+from . import chebyshev
 from .grid import MalikMap, chain_rule
 
 MIN_POINTS = 6  # Chebyshev points of one subdomain, its two ends included

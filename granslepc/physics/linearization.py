@@ -25,8 +25,7 @@ import typing
 import numpy as np
 import sympy as sp
 
-from . import codegen
-from . import governing as g
+from . import codegen, governing as g
 from .model import FUNCTIONS, MAX_ORDER
 
 sigma, k, kx = sp.symbols("sigma k k_x")

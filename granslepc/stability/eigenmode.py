@@ -7,8 +7,8 @@ import dataclasses
 
 import numpy as np
 
-from . import mechanisms, perturbation, spectrum
 from .. import ranges
+from . import mechanisms, perturbation, spectrum
 from .problem import StabilityProblem
 
 

@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 
-from . import adjoint
 from ..numerics import discretization
 from ..physics.governing import MECHANISMS
+from . import adjoint
 from .problem import StabilityProblem
 
 

@@ -20,10 +20,9 @@ import math
 import numpy as np
 import scipy.linalg
 
-from ..physics import linearization as lin
-from ..physics import model
-from ..flows.baseflow import BaseFlow
 from ..errors import InputError
+from ..flows.baseflow import BaseFlow
+from ..physics import linearization as lin, model
 from ..physics.governing import MECHANISMS
 
 FARFIELDS = ("exact", "paper")

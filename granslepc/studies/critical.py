@@ -24,13 +24,13 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from . import dispersion
+from ..errors import InputError
 from ..flows import inverse
 from ..stability import spectrum
 from ..flows.baseflow import BaseFlow, NoSteadyFlow
-from .dispersion import Problem
-from ..errors import InputError
 from ..physics.model import Material
+from . import dispersion
+from .dispersion import Problem
 
 log = logging.getLogger(__name__)
 

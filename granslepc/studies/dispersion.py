@@ -18,9 +18,9 @@ import math
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from ..stability import spectrum
-from ..flows.baseflow import BaseFlow
 from ..errors import InputError
+from ..flows.baseflow import BaseFlow
+from ..stability import spectrum
 from ..stability.problem import StabilityProblem
 
 log = logging.getLogger(__name__)

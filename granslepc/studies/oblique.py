@@ -17,10 +17,10 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from . import dispersion
-from ..flows.baseflow import BaseFlow
-from .dispersion import Problem
 from ..errors import InputError
+from ..flows.baseflow import BaseFlow
+from . import dispersion
+from .dispersion import Problem
 
 XATOL = 1e-4             # accuracy of the optimum in kx and log k
 

@@ -2,8 +2,8 @@
 import sys
 import time
 
-from granslepc.flows import atlas, inverse
 from granslepc import parallel
+from granslepc.flows import atlas, inverse
 from granslepc.physics.model import Material
 
 comm = parallel.world()

@@ -10,12 +10,12 @@ Flows by (h, nubar) from the shipped guess table. Under mpirun the solves are di
 import sys
 import time
 
-from granslepc.studies import critical
 from granslepc.flows import inverse
 from granslepc.numerics import petsc, threads
-from granslepc.stability import spectrum
 from granslepc.physics.model import Material
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
+from granslepc.studies import critical
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 

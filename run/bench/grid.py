@@ -10,8 +10,8 @@ import numpy as np
 
 from granslepc.flows import baseflow
 from granslepc.numerics import eigensolvers, threads
-from granslepc.stability import spectrum
 from granslepc.physics.model import Material
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)

@@ -11,9 +11,9 @@ import sys
 import time
 
 from granslepc.flows import baseflow
-from granslepc.numerics import petsc, eigensolvers, threads
-from granslepc.stability import spectrum
+from granslepc.numerics import eigensolvers, petsc, threads
 from granslepc.physics.model import Material
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)

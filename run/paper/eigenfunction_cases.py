@@ -22,10 +22,10 @@ import time
 from scipy.optimize import root
 
 from granslepc.flows import baseflow, inverse
-from granslepc.stability import spectrum
-from granslepc.numerics import threads
 from granslepc.flows.baseflow import NoSteadyFlow
+from granslepc.numerics import threads
 from granslepc.physics.model import Material
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)

@@ -9,8 +9,8 @@ import time
 
 import numpy as np
 
-from granslepc.flows import inverse
 from granslepc import parallel
+from granslepc.flows import inverse
 from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.physics.model import Material
 

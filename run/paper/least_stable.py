@@ -9,8 +9,8 @@ import time
 
 from granslepc.flows import baseflow
 from granslepc.numerics import petsc, threads
-from granslepc.stability import spectrum
 from granslepc.physics.model import Material
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)

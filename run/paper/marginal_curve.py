@@ -11,9 +11,9 @@ import logging
 import sys
 import time
 
-from granslepc.studies import critical
 from granslepc.numerics import threads
 from granslepc.physics.model import Material
+from granslepc.studies import critical
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 

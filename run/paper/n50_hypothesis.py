@@ -22,12 +22,12 @@ import time
 
 import numpy as np
 
+from granslepc.checks import sampled_derivatives as sd
 from granslepc.flows import baseflow
 from granslepc.io import results
-from granslepc.checks import sampled_derivatives as sd
-from granslepc.stability import spectrum
 from granslepc.numerics import threads
 from granslepc.physics.model import Material
+from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)

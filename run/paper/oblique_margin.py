@@ -18,10 +18,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from granslepc.flows import inverse
-from granslepc.studies import oblique
 from granslepc.numerics import petsc, threads
-from granslepc.studies.dispersion import Problem
 from granslepc.physics.model import Material
+from granslepc.studies import oblique
+from granslepc.studies.dispersion import Problem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
