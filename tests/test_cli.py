@@ -172,9 +172,9 @@ def _options(parser):
 def test_every_option_shows_its_units_or_choices_and_default():
     """--help of every command: a numeric option gives its range and units (from the validation table), a
     text option its choices or what it is (a path, a complex sigma), and each gives its default."""
-    from granslepc.cli import commands
+    from granslepc.cli import parser
     problems = []
-    for command, action in _options(commands.build_parser()):
+    for command, action in _options(parser.build_parser()):
         if action.nargs == 0 or action.dest == "help":
             continue
         text = action.help or ""

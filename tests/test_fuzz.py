@@ -113,13 +113,13 @@ def test_bad_input_under_mpirun(tmp_path, index):
 @pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130), (signal.SIGHUP, 129),
                                           (signal.SIGQUIT, 131)])
 def test_a_signal_during_a_write_leaves_no_file(tmp_path, signum, code):
-    """The command line's handler (cli.SIGNALS: exit 128 + signum; SIGINT as Ctrl-C) unwinds an atomic write in
-    progress: neither the target nor the temporary file remains."""
+    """The command line's handler (cli.process.SIGNALS: exit 128 + signum; SIGINT as Ctrl-C) unwinds an atomic write
+    in progress: neither the target nor the temporary file remains."""
     script = textwrap.dedent(f"""
         import os, signal, sys, time
-        from granslepc.cli import commands as cli
+        from granslepc.cli import process
         from granslepc.files import atomic_path
-        signal.signal({int(signum)}, cli._signalled)
+        signal.signal({int(signum)}, process.signalled)
         try:
             with atomic_path("out.h5") as tmp:
                 with open(tmp, "wb") as fh:

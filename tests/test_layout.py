@@ -8,7 +8,7 @@ import pytest
 import granslepc
 
 ROOT = os.path.dirname(granslepc.__file__)
-FLOORS = {"errors": 0, "files": 0, "settings": 0, "ranges": 1, "parallel": 1, "physics": 2, "numerics": 2, "flows": 3,
+FLOORS = {"errors": 0, "files": 0, "settings": 0, "version": 0, "ranges": 1, "parallel": 1, "physics": 2, "numerics": 2, "flows": 3,
           "stability": 4, "checks": 5, "studies": 5, "io": 6, "jobs": 7, "cli": 8, "__init__": 9, "__main__": 10}
 
 
@@ -54,8 +54,7 @@ def test_every_module_has_a_floor():
 
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_imports_go_down_or_stay_in_the_subpackage(name):
-    up = sorted(t for t in _imports(name)
-                if t.split(".")[0] != name.split(".")[0] and _floor(t) >= _floor(name) and not t.endswith("__init__"))
+    up = sorted(t for t in _imports(name) if t.split(".")[0] != name.split(".")[0] and _floor(t) >= _floor(name))
     assert up == [], f"{name} (floor {_floor(name)}) imports {up} (floors {[_floor(t) for t in up]})"
 
 

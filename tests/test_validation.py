@@ -18,6 +18,8 @@ import granslepc
 from conftest import POINT_B, clean_env, mpirun, point_b_job, signal_one_rank
 from granslepc import ranges
 from granslepc.cli import commands
+from granslepc.cli import parser
+from granslepc.cli import process
 from granslepc.errors import InputError
 from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.jobs import runner, spec as job
@@ -30,7 +32,7 @@ def test_choice_tables_are_the_library_s_and_the_command_line_s():
     assert ranges.CHOICES["method"] == discretization.METHODS
     assert ranges.CHOICES["order"] == finite_difference.ORDERS
     assert ranges.CHOICES["scalar"] == petsc.SCALARS
-    sub = next(a for a in commands.build_parser()._actions if a.dest == "command").choices["spectrum"]
+    sub = next(a for a in parser.build_parser()._actions if a.dest == "command").choices["spectrum"]
     for dest in ("method", "order", "farfield", "grid"):
         assert next(a for a in sub._actions if a.dest == dest).choices == ranges.CHOICES[dest]
 
@@ -122,7 +124,7 @@ def test_a_sweep_whose_every_task_failed_exits_5_and_says_why(tmp_path, capsys, 
     assert warning == ["2 of 2 task(s) failed: RuntimeError: broken solver at nu_wall 0.05 | "
                        "RuntimeError: broken solver at nu_wall 0.06148"], warning
     assert out.exists() and not os.path.exists(str(out) + ".parts")
-    assert "5  sweep: every task failed" in commands.build_parser().format_help()
+    assert "5  sweep: every task failed" in parser.build_parser().format_help()
 
 
 def test_a_sweep_with_some_failures_exits_0_with_a_warning(tmp_path, caplog, monkeypatch):
@@ -208,7 +210,7 @@ def _stderr_of(code):
 def test_no_numexpr_note_on_the_command_line_s_log():
     assert "NumExpr defaulting to" in _stderr_of("import logging; logging.basicConfig(level=logging.INFO); "
                                                  "import numexpr")   # the note this silences
-    err = _stderr_of("from granslepc.cli import commands as cli; cli._configure_logging(False); import logging, numexpr; "
+    err = _stderr_of("from granslepc.cli import process; process.configure_logging(False); import logging, numexpr; "
                      "logging.getLogger('granslepc').info('ours')")
     assert "NumExpr" not in err and "granslepc[0] INFO granslepc: ours" in err
 
@@ -277,4 +279,4 @@ def test_the_readme_s_exit_code_table_is_the_command_line_s():
     readme = open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "README.md")).read()
     table = readme[readme.index("| code | meaning |"):].split("\n\n", 1)[0]
     codes = [int(line.split("|")[1]) for line in table.splitlines()[2:]]
-    assert codes == sorted(commands.EXIT_CODES), codes
+    assert codes == sorted(process.EXIT_CODES), codes

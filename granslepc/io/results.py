@@ -13,9 +13,9 @@ import sys
 
 import numpy as np
 
-from .. import __version__
 from ..errors import InputError
 from ..files import atomic_path
+from ..version import __version__
 
 
 def provenance(extra: dict | None = None) -> dict:

@@ -27,11 +27,12 @@ import traceback
 
 import numpy as np
 
-from .. import __version__, files, parallel
+from .. import files, parallel
 from ..flows import inverse
 from ..flows.baseflow import NoSteadyFlow
 from ..io import results
 from ..studies import critical, dispersion, oblique
+from ..version import __version__
 from .output import write_sweep
 from .spec import STATUS, Job, JobError, Task
 
