@@ -11,8 +11,8 @@ eigenmode, mechanisms; see the README):
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
-__all__ = ["flow", "eigenmodes", "__version__"]
+from .version import __version__
+__all__ = ["flow", "eigenmodes", "open_dataset", "__version__"]
 
 
 def flow(theta: float | None = None, nu_wall: float | None = None, h: float | None = None,
@@ -52,8 +52,8 @@ def eigenmodes(flow, k: float, nev: int = 4, **options):
     """The nev rightmost isolated modes of the transverse perturbations exp(sigma t + i k y) of `flow`
     (section 4), each resolved to its error: a spectrum.Spectrum whose .modes (rightmost first) have .sigma,
     .error, .kind ('physical' when within the target) and .fields. Options: those of spectrum.compute (n,
-    sigma_tol, n_max, method, order, target, near, ...) and of operator.StabilityProblem (farfield, real,
-    gravity, dissipation). Uses the PETSc build of petsc_env.import_petsc (real unless GRANSLEPC_SCALAR)."""
+    sigma_tol, n_max, method, order, target, near, ...) and of stability.problem.StabilityProblem (farfield, real,
+    gravity, dissipation). Uses the PETSc build of numerics.petsc.import_petsc (real unless GRANSLEPC_SCALAR)."""
     import inspect
 
     from .numerics import petsc
@@ -82,3 +82,10 @@ def eigenmodes(flow, k: float, nev: int = 4, **options):
     PETSc, _ = petsc.import_petsc(scalar)
     settings.setdefault("real", PETSc.ScalarType().dtype.kind != "c")
     return spectrum.compute(StabilityProblem(flow, k, **settings), nev=nev, **options)
+
+
+def open_dataset(path: str, group: str | None = None):
+    """Any result file of granslepc (spectrum, mode, atlas, sweep), or one of its groups, as an xarray Dataset
+    (io.results.open: a clear error for a file that is not one)."""
+    from .io.results import open as open_result
+    return open_result(path, group)

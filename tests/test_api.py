@@ -1,4 +1,4 @@
-"""The documented Python API: granslepc.flow, granslepc.eigenmodes, granslepc.io.results.open, and the example
+"""The documented Python API: granslepc.flow, granslepc.eigenmodes, granslepc.open_dataset, and the example
 script run/examples/api.py."""
 import os
 import subprocess
@@ -7,7 +7,6 @@ import sys
 import pytest
 
 import granslepc
-import granslepc.io.results
 from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
 
@@ -53,9 +52,9 @@ def test_example_script_runs():
 def test_results_open_refuses_what_is_not_a_result(tmp_path):
     (tmp_path / "t.txt").write_text("x")
     with pytest.raises(ValueError, match="not an HDF5 file"):
-        granslepc.io.results.open(str(tmp_path / "t.txt"))
+        granslepc.open_dataset(str(tmp_path / "t.txt"))
     with pytest.raises(ValueError, match="does not exist"):
-        granslepc.io.results.open(str(tmp_path / "none.h5"))
+        granslepc.open_dataset(str(tmp_path / "none.h5"))
 
 
 def test_docs_links_exist():
