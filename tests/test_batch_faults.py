@@ -28,7 +28,7 @@ import pytest
 from conftest import POINT_B, clean_env, mpirun, signal_one_rank
 from granslepc import files
 from granslepc.cli import commands
-from granslepc.io import results
+from granslepc.io import netcdf, results
 from granslepc.jobs import runner
 from test_sweep import JOB
 
@@ -176,7 +176,7 @@ def test_a_resume_with_another_version_or_settings_is_refused_unless_accepted(sw
         if name.startswith("task-") and name != "task-000000.json":
             os.unlink(os.path.join(parts, name))
     if change == "version":
-        monkeypatch.setattr(results, "git_commit", lambda: "0123abcd")
+        monkeypatch.setattr(netcdf, "git_commit", lambda: "0123abcd")
     else:
         record = json.loads(open(first).read())
         record["run"]["settings"]["petsc_options"] = {"eps_tol": "1e-06"}

@@ -17,7 +17,7 @@ import sys
 
 from .. import files, ranges
 from ..errors import InputError
-from ..io import results
+from ..io import netcdf, results
 from ..numerics import petsc as petsc_env, threads
 from ..version import __version__
 from .parser import DEMO, build_parser, pop_option, split_petsc
@@ -174,7 +174,7 @@ def cmd_mode(a, petsc_argv):
                "error": m.error, "kind": m.kind, "n": m.n, "mechanisms": mode.split.table(),
                "shares_closure": mode.split.closure, "statements": mode.statements}
     if a.json:
-        print(json.dumps(results.finite(summary)))
+        print(json.dumps(netcdf.finite(summary)))
         return 0
     print_flow(flow)
     print(f"k = {a.k:g}: sigma = {m.sigma.real:.8f} {m.sigma.imag:+.8f} i (error {m.error:.1e}, n {m.n})")
@@ -212,7 +212,7 @@ def cmd_dispersion(a, petsc_argv):
             for i, k in enumerate(d.k)]
     summary = {"baseflow": flow.summary(), "dispersion": rows, "most_dangerous": d.most_dangerous, **d.info}
     if a.json:
-        print(json.dumps(results.finite(summary)))
+        print(json.dumps(netcdf.finite(summary)))
         return 0
     print_flow(flow)
     print(f"{'k':>10s} {'Re sigma':>14s} {'Im sigma (+-)':>14s} {'error':>9s}  kind")
@@ -240,7 +240,7 @@ def _oblique_map(a, flow, problem, ks, solve, PETSc) -> int:
                "growth": m.sigma[..., 0].real.tolist(), "frequency": m.sigma[..., 0].imag.tolist(),
                "most_dangerous": m.most_dangerous, "most_dangerous_transverse": m.transverse}
     if a.json:
-        print(json.dumps(results.finite(summary)))
+        print(json.dumps(netcdf.finite(summary)))
         return 0
     print_flow(flow)
     print("Re sigma of the rightmost mode; rows kx, columns k = " + " ".join(f"{k:.4g}" for k in ks))
@@ -268,7 +268,7 @@ def cmd_critical(a, petsc_argv):
         return 0
     summary = result.summary()
     if a.json:
-        print(json.dumps(results.finite(summary)))
+        print(json.dumps(netcdf.finite(summary)))
         return 0
     print(f"h = {a.h:g}: {result.verdict} (steady flows scanned over nubar {result.domain[0]:.4g} to "
           f"{result.domain[1]:.4g})")
@@ -365,7 +365,7 @@ def cmd_plot(a, petsc_argv):
         raise InputError(f"FILE {a.atlas_file!r} does not exist")
     import h5py
     from ..io.plot import plot_atlas, plot_mode, plot_sweep
-    from ..io.results import ATLAS_TITLE, MODE_TITLE, SPECTRUM_TITLE, SWEEP_TITLE
+    from ..io.netcdf import ATLAS_TITLE, MODE_TITLE, SPECTRUM_TITLE, SWEEP_TITLE
     prefix = a.output_prefix or os.path.splitext(a.atlas_file)[0]
     ranges.output("--output-prefix", prefix)
     try:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from ..io import results
+from ..io import netcdf
 
 
 def report(flow, result, as_json):
@@ -14,7 +14,7 @@ def report(flow, result, as_json):
                              "evidence": [[n, s.real, s.imag] for n, s in m.evidence]} for m in result.rejected],
                **result.info}
     if as_json:
-        print(json.dumps(results.finite(summary), default=str))
+        print(json.dumps(netcdf.finite(summary), default=str))
         return
     print_flow(flow)
     info = result.info

@@ -3,58 +3,15 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import datetime
-import functools
 import json
-import math
 import os
-import subprocess
-import sys
 
 import numpy as np
 
 from ..errors import InputError
 from ..files import atomic_path
-from ..version import __version__
-
-
-def provenance(extra: dict | None = None) -> dict:
-    """granslepc/PETSc/SLEPc versions, scalar type, the command line, the creation time (UTC) and the git
-    commit of the package's checkout (where it is one)."""
-    out = {"granslepc_version": __version__, "command_line": " ".join(sys.argv), "python": sys.version.split()[0],
-           "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
-    commit = git_commit()
-    if commit:
-        out["git_commit"] = commit
-    petsc = sys.modules.get("petsc4py.PETSc")
-    slepc = sys.modules.get("slepc4py.SLEPc")
-    if petsc is not None:
-        out["petsc_version"] = ".".join(map(str, petsc.Sys.getVersion()))
-        out["scalar_type"] = np.dtype(petsc.ScalarType).name
-    if slepc is not None:
-        out["slepc_version"] = ".".join(map(str, slepc.Sys.getVersion()))
-    out.update(extra or {})
-    return out
-
-
-SIGMA_UNITS = "sqrt(g/d)"
-SPECTRUM_TITLE, ATLAS_TITLE, SWEEP_TITLE, MODE_TITLE = ("granslepc spectrum", "granslepc atlas", "granslepc sweep",
-                                                        "granslepc mode")
-
-
-@functools.lru_cache(maxsize=None)
-def git_commit() -> str | None:
-    """HEAD of the git checkout holding this package ('+dirty' with local changes), or None."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    try:
-        head = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
-        if head.returncode != 0:
-            return None
-        dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return head.stdout.strip() + ("+dirty" if dirty else "")
+from .netcdf import (ATLAS_TITLE, BASE_UNITS, MODE_TITLE, SIGMA_UNITS, SPECTRUM_TITLE, cf_variables, finite, flag_attrs,
+                     provenance, set_attrs)
 
 
 def open(path: str, group: str | None = None):  # noqa: A001 (granslepc.io.results.open, as the issue names it)
@@ -69,47 +26,6 @@ def open(path: str, group: str | None = None):  # noqa: A001 (granslepc.io.resul
         if fh.read(8) != b"\x89HDF\r\n\x1a\n":
             raise InputError(f"{path!r} is not an HDF5 file")
     return xr.open_dataset(path, engine="h5netcdf", group=group)
-
-
-PARTS = {"real": "real", "imag": "imaginary"}
-
-
-def cf_variables(data: dict) -> dict:
-    """xarray variables {name: (dims, values, attrs)} made CF-complete: numeric variables without units get
-    units "1" (dimensionless, flags, counts), and each complex variable is followed by its real and imaginary
-    parts NAME_real, NAME_imag (netCDF-C readers, e.g. netCDF4 and ncdump, do not see HDF5 complex types)."""
-    out = {}
-    for name, (dims, values, attrs) in data.items():
-        kind = np.asarray(values).dtype.kind
-        if "units" not in attrs and kind in "biufc":
-            attrs = {"units": "1", **attrs}
-        out[name] = (dims, values, attrs)
-        if kind == "c":
-            for part in ("real", "imag"):
-                long_name = f"{PARTS[part]} part of {attrs.get('long_name', name)}"
-                out[f"{name}_{part}"] = (dims, getattr(np.asarray(values), part), {**attrs, "long_name": long_name})
-    return out
-
-
-def finite(value, digits: int | None = None):
-    """`value` (nested dicts, lists, tuples) with non-finite floats as None, for JSON (which has no NaN or
-    infinity); floats rounded to `digits` significant digits where given."""
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return None
-        return value if digits is None else float(f"{value:.{digits}g}")
-    if isinstance(value, dict):
-        return {key: finite(item, digits) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [finite(item, digits) for item in value]
-    return value
-
-
-def _attrs(group, values: dict):
-    """Attributes; dicts, lists and tuples as JSON; None left out."""
-    for key, value in values.items():
-        if value is not None:
-            group.attrs[key] = json.dumps(value) if isinstance(value, (dict, list, tuple)) else value
 
 
 @contextlib.contextmanager
@@ -129,7 +45,7 @@ def write_spectrum(path: str, spectrum, params: dict) -> None:
     z = spectrum.disc.z
     modes = spectrum.modes
     with _atomic(path) as fh:
-        _attrs(fh, provenance({"title": SPECTRUM_TITLE, **params, **dataclasses.asdict(flow.material),
+        set_attrs(fh, provenance({"title": SPECTRUM_TITLE, **params, **dataclasses.asdict(flow.material),
                                **flow.summary(), **{f"solver_{k}": v for k, v in spectrum.info.items()}}))
         zs = fh.create_dataset("z", data=z)
         zs.attrs.update({"units": "d", "long_name": "height above the plane (grain diameters)"})
@@ -154,7 +70,7 @@ def write_spectrum(path: str, spectrum, params: dict) -> None:
                    "kind": (np.array([KINDS.index(m.kind) for m in modes], dtype=np.int8), "mode kind", "1"),
                    "physical": (np.array([m.physical for m in modes], dtype=np.int8), "kind == physical (1) or not (0)",
                                 "1")}, [ms])
-        fh["kind"].attrs.update(_flags(KINDS))
+        fh["kind"].attrs.update(flag_attrs(KINDS))
         table(fh.create_group("eigenfunctions"),
               {name: (np.array([m.fields[i] for m in modes], dtype=complex).reshape(len(modes), z.size),
                       f"{name}^(z), normalised to max |velocity| = 1", "1") for i, name in enumerate(FIELD_NAMES)},
@@ -170,7 +86,7 @@ def write_spectrum(path: str, spectrum, params: dict) -> None:
                          "kind": (np.array([KINDS.index(m.kind) for m in spectrum.rejected], dtype=np.int8), "kind",
                                   "1"),
                          "n": (np.array([m.n for m in spectrum.rejected], dtype=np.int64), "resolution", "1")}, [rs])
-        rejected["kind"].attrs.update(_flags(KINDS))
+        rejected["kind"].attrs.update(flag_attrs(KINDS))
         fh.attrs["continuum_segment"] = np.array(spectrum.info["continuum"])
         fh.attrs["continuum_curve_real"] = spectrum.continuum.real
         fh.attrs["continuum_curve_imag"] = spectrum.continuum.imag
@@ -180,16 +96,6 @@ def write_spectrum(path: str, spectrum, params: dict) -> None:
                 base[key] = value
                 base[key].attrs.update({"long_name": f"base flow {key}(z)", "units": BASE_UNITS.get(key, "1")})
                 base[key].dims[0].attach_scale(zs)
-
-
-BASE_UNITS = {"nu0": "1", "u0": "sqrt(g d)", "T0": "g d", "dT0": "g", "dnu0": "1/d", "du0": "sqrt(g/d)",
-              "d2T0": "g/d"}
-
-
-def _flags(names) -> dict:
-    """CF flag attributes of an int8 code over `names`."""
-    return {"flag_values": np.arange(len(names), dtype=np.int8),
-            "flag_meanings": " ".join(str(n).replace(" ", "_") for n in names)}
 
 
 ATLAS_UNITS = {"h": ("d", "flow thickness (1 % of the maximum density)"), "nubar": ("1", "mean density over [0, h]"),
@@ -204,7 +110,7 @@ def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
     profiles (group profiles: over profile and z); parameters and provenance as attributes."""
     from ..flows.atlas import STATUS
     with _atomic(path) as fh:
-        _attrs(fh, provenance({"title": ATLAS_TITLE, **params, **dataclasses.asdict(atlas.material), "rtol": atlas.rtol,
+        set_attrs(fh, provenance({"title": ATLAS_TITLE, **params, **dataclasses.asdict(atlas.material), "rtol": atlas.rtol,
                                **{k: v for k, v in atlas.summary().items() if k != "inverted_boundary"}}))
 
         def scale(group, name, values, units, long_name):
@@ -223,7 +129,7 @@ def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
             ds.attrs.update({"units": units, "long_name": long_name})
             ds.dims[0].attach_scale(theta)
             ds.dims[1].attach_scale(nu)
-        fh["status"].attrs.update(_flags(STATUS))
+        fh["status"].attrs.update(flag_attrs(STATUS))
         boundary = np.array(atlas.boundary or [], float).reshape(-1, 4)
         point = scale(fh, "boundary_point", np.arange(boundary.shape[0]), "1", "point of the inverted boundary")
         column = scale(fh, "boundary_column", np.arange(4), "1", "0: theta_deg, 1: nu_wall, 2: h, 3: nubar")
@@ -248,19 +154,6 @@ def write_atlas(path: str, atlas, profiles: dict | None, params: dict) -> None:
                 ds.attrs.update({"units": BASE_UNITS[key], "long_name": f"base flow {key}(z)"})
                 ds.dims[0].attach_scale(index)
                 ds.dims[1].attach_scale(z)
-
-
-def netcdf_image(ds) -> bytes:
-    """The bytes of `ds` as a netCDF4-style HDF5 file, built in memory: the file is then written by plain
-    Python (a full disk is an OSError naming the file, not a failure inside HDF5, which crashes at exit)."""
-    import io
-
-    import h5netcdf
-    from xarray.backends import H5NetCDFStore
-    image = io.BytesIO()
-    with h5netcdf.File(image, "w", invalid_netcdf=True) as fh:
-        ds.dump_to_store(H5NetCDFStore(fh))
-    return image.getvalue()
 
 
 def write_mode(path: str, mode, params: dict) -> None:
@@ -302,7 +195,7 @@ def write_mode(path: str, mode, params: dict) -> None:
                                                      dtype=complex), {**sigma_units, "long_name": "eigenvalues met"}),
         "spectrum_kind": (("eigenvalue",), np.array([KINDS.index(s.kind) for s in mode.spectrum.modes
                                                      + mode.spectrum.rejected], dtype=np.int8),
-                          {"long_name": "kind", **_flags(KINDS)})})
+                          {"long_name": "kind", **flag_attrs(KINDS)})})
     info = {"k": problem.k, "which": mode.which, "n": m.n, "kind": m.kind, "eps": mode.eps,
             "eps_rule": f"max |eps nu1| = {AMPLITUDE:g} max nu0", "surface0": mode.surface0,
             "drift_velocity": mode.statements["drift_velocity"], "shares_closure": mode.split.closure,

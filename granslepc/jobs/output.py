@@ -9,7 +9,7 @@ import json
 import numpy as np
 
 from ..files import atomic_write
-from ..io.results import SIGMA_UNITS, SWEEP_TITLE, cf_variables, netcdf_image, provenance
+from ..io.netcdf import SIGMA_UNITS, SWEEP_TITLE, cf_variables, netcdf_image, provenance
 from ..studies.critical import MARGIN_KINDS
 from .spec import STATUS
 

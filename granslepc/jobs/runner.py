@@ -30,7 +30,7 @@ import numpy as np
 from .. import files, parallel
 from ..flows import inverse
 from ..flows.baseflow import NoSteadyFlow
-from ..io import results
+from ..io import netcdf
 from ..studies import critical, dispersion, oblique
 from ..version import __version__
 from .output import write_sweep
@@ -113,7 +113,7 @@ def execute(job: Job, task: Task, comm) -> dict:
 
 def _plain(value):
     """value as the journal stores it (JSON: tuples become lists, non-finite numbers None)."""
-    return json.loads(json.dumps(results.finite(value), default=str))
+    return json.loads(json.dumps(netcdf.finite(value), default=str))
 
 
 def job_hash(job: Job) -> str:
@@ -124,13 +124,13 @@ def _this_run(job: Job, lock: dict, ranks: int, petsc_options: dict) -> dict:
     """What identifies the run in each record it writes: start time, host, pid, ranks, code version and
     the settings its results depend on (the job's solver and problem, PETSc options)."""
     return _plain({"started": lock["started"], "host": lock["host"], "pid": lock["pid"], "ranks": ranks,
-                   "version": {"granslepc": __version__, "git_commit": results.git_commit()},
+                   "version": {"granslepc": __version__, "git_commit": netcdf.git_commit()},
                    "settings": {"solver": job.solver, "problem": dataclasses.asdict(job.problem),
                                 "petsc_options": petsc_options}})
 
 
 def _write_record(output, task, record, digest, run):
-    text = json.dumps(results.finite({**record, "job_sha256": digest, "run": run}), default=str)
+    text = json.dumps(netcdf.finite({**record, "job_sha256": digest, "run": run}), default=str)
     files.atomic_write(_task_path(output, task.index), text.encode())
 
 

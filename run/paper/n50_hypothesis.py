@@ -24,7 +24,7 @@ import numpy as np
 
 from granslepc.checks import sampled_derivatives as sd
 from granslepc.flows import baseflow
-from granslepc.io import results
+from granslepc.io import netcdf
 from granslepc.numerics import threads
 from granslepc.physics.model import Material
 from granslepc.stability import spectrum
@@ -179,7 +179,7 @@ def main():
               "paper_setup": {"farfield": PAPER_SETUP[0], "domain": PAPER_SETUP[1]},
               "rows": rows, "configurations": configs, "z_h_check": z_h_rows}
     with open(a.out + ".json", "w") as fh:
-        json.dump(results.finite(result, DIGITS), fh, separators=(",", ":"))
+        json.dump(netcdf.finite(result, DIGITS), fh, separators=(",", ":"))
     with open(a.out + ".md", "w") as fh:
         fh.write(markdown(result))
 
