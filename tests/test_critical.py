@@ -7,7 +7,7 @@ import pytest
 from conftest import synthetic_line
 from granslepc.flows import inverse
 from granslepc.physics.model import Material
-from granslepc.studies import critical, dispersion
+from granslepc.studies import critical, dispersion, marginal_curve
 
 SOLVE = {"n": 300, "sigma_tol": 1e-4}   # relative to max(|sigma|, 0.01): 1e-6 absolute at least
 
@@ -48,11 +48,11 @@ def test_growth_rate_changes_sign_across_the_reported_root(thickness_12_8, is_re
 
 @pytest.mark.slow
 def test_followed_marginal_curve_meets_the_search_and_an_independent_check(thickness_12_8, is_real):
-    """critical.follow from the search's margin at h 12.8: back at h 12.8 it finds the same nubar, and at h 13.5
+    """marginal_curve.follow from the search's margin at h 12.8: back at h 12.8 it finds the same nubar, and at h 13.5
     its nubar is where independently computed dispersion relations change sign."""
     m = thickness_12_8.marginal[0]
     problem = dispersion.Problem(real=is_real)
-    records = critical.follow(Material(), {"h": 12.8, **m}, [12.8, 13.5], problem, nev=1, check=True, **SOLVE)
+    records = marginal_curve.follow(Material(), {"h": 12.8, **m}, [12.8, 13.5], problem, nev=1, check=True, **SOLVE)
     assert [r["h"] for r in records] == [12.8, 13.5] and not any("lost" in r for r in records)
     assert [r["overtaken"] for r in records] == [None, None]   # no other mode unstable at these margins
     assert records[0]["nubar"] == pytest.approx(m["nubar"], abs=2 * critical.NUBAR_TOL)
@@ -74,7 +74,7 @@ def test_a_longer_wave_is_unstable_at_the_followed_margin_of_h_30(is_real):
     is not the flow's margin: the check's scouted dispersion relation finds a longer wave unstable at that
     flow (the follower itself, started at nubar 0.0248, climbs to a maximum at k 0.0086 with G = +0.0026)."""
     flow = inverse.solve(Material(), 30.0, 0.02494)
-    found = critical._overtaken(flow, dispersion.Problem(real=is_real), SOLVE)
+    found = marginal_curve._overtaken(flow, dispersion.Problem(real=is_real), SOLVE)
     assert found is not None and found["k"] < 0.012 and found["re"] > 1e-3, found
 
 
@@ -103,7 +103,7 @@ def test_without_dissipation_the_critical_wave_is_about_twenty_thicknesses(is_re
     corrected equations: at h 9 the margin (followed from an approximate start) has lambda_c ~ 21 h, and
     independently computed growth rates change sign across it."""
     problem = dispersion.Problem(real=is_real, dissipation=0.0)
-    r, = critical.follow(Material(), {"h": 9.0, "nubar": 0.0712, "k_c": 0.0332}, [9.0], problem, nev=1, **SOLVE)
+    r, = marginal_curve.follow(Material(), {"h": 9.0, "nubar": 0.0712, "k_c": 0.0332}, [9.0], problem, nev=1, **SOLVE)
     assert 15 < r["lambda_c"] / 9.0 < 30 and r["kind"] == "propagating"
     below, above = (_growth(9.0, r["nubar"] + d, r["k_c"], problem) for d in (-2e-3, 2e-3))
     assert below < 0 < above, (below, above)
@@ -143,7 +143,7 @@ def test_a_smooth_crossing_is_marginal_and_a_jump_between_branches_is_not(monkey
 
     synthetic_line(monkeypatch, growth)
     step = critical.REPRODUCE_STEP
-    monkeypatch.setattr(critical, "_reproduced", lambda material, h, nubar, flow, k, sigma, problem, nev, solve:
+    monkeypatch.setattr(critical, "reproduced", lambda material, h, nubar, flow, k, sigma, problem, nev, solve:
                         (growth(nubar - step), growth(nubar + step)))
     c = critical.along_thickness(Material(), 10.0, n_scan=5)
     assert c.verdict == "marginal" and len(c.marginal) == 1 and len(c.jumps) == 1
@@ -160,7 +160,7 @@ def test_a_margin_that_fresh_spectra_do_not_reproduce_is_not_reported(monkeypatc
     the continuum) is a jump with its reason, not a margin; a mode missing on one side (NaN) likewise."""
     synthetic_line(monkeypatch, lambda nubar: 0.5 * (nubar - 0.1))
     for fresh in ((1e-4, 2e-4), (math.nan, 2e-4)):
-        monkeypatch.setattr(critical, "_reproduced", lambda *args, fresh=fresh: fresh)
+        monkeypatch.setattr(critical, "reproduced", lambda *args, fresh=fresh: fresh)
         c = critical.along_thickness(Material(), 10.0, n_scan=5)
         assert not c.marginal and c.verdict == "jump" and len(c.jumps) == 1
         assert c.jumps[0]["nubar"] == pytest.approx(0.1, abs=critical.NUBAR_TOL)

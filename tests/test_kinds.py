@@ -14,7 +14,7 @@ from granslepc.jobs import runner
 from granslepc.physics.model import Material
 from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
-from granslepc.studies import critical, dispersion
+from granslepc.studies import critical, dispersion, marginal_curve
 
 
 def _level(sigmas, n):
@@ -202,7 +202,7 @@ def test_plot_draws_only_physical_values_on_the_curves(tmp_path, monkeypatch):
 
 
 def test_only_a_physical_mode_overtakes_a_margin(monkeypatch):
-    """critical._overtaken (the follower's check for another unstable mode): an unstable but unresolved mode
+    """marginal_curve._overtaken (the follower's check for another unstable mode): an unstable but unresolved mode
     overtakes nothing; a physical one is reported with its k."""
     codes = dispersion.KIND_CODES
     ks = np.array([0.1, 0.2, 0.3])
@@ -210,6 +210,6 @@ def test_only_a_physical_mode_overtakes_a_margin(monkeypatch):
                             ([codes["physical"], codes["physical"], codes["physical"]], 0.2)):
         relation = types.SimpleNamespace(k=ks, sigma=np.array([[-0.1 + 0j], [0.05 + 0.01j], [-0.2 + 0j]]),
                                          kind=np.array(kinds)[:, None])
-        monkeypatch.setattr(critical, "_relation", lambda flow, problem, nev, solve, **options: relation)
-        found = critical._overtaken(types.SimpleNamespace(h=10.0, nubar=0.1), dispersion.Problem(), {})
+        monkeypatch.setattr(critical, "relation", lambda flow, problem, nev, solve, **options: relation)
+        found = marginal_curve._overtaken(types.SimpleNamespace(h=10.0, nubar=0.1), dispersion.Problem(), {})
         assert (found and found["k"]) == expected

@@ -155,11 +155,11 @@ def test_marginal_branches_start_at_their_start_and_go_both_ways():
 
 @pytest.mark.slow
 def test_marginal_job_equals_the_follower_and_opens_in_xarray(tmp_path):
-    """A [marginal] job (one start, a branch each way) holds on (margin, h_curve) what critical.follow gives
+    """A [marginal] job (one start, a branch each way) holds on (margin, h_curve) what marginal_curve.follow gives
     called directly, and its figures are drawn."""
     import xarray as xr
 
-    from granslepc.studies import critical
+    from granslepc.studies import marginal_curve
     from granslepc.physics.model import Material
     path = tmp_path / "job.toml"
     path.write_text(MARGINAL)
@@ -167,7 +167,7 @@ def test_marginal_job_equals_the_follower_and_opens_in_xarray(tmp_path):
     assert commands.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
     ds = xr.open_dataset(out, engine="h5netcdf")
     start = {"h": 12.8, "nubar": 0.0842, "k_c": 0.1554}
-    direct = critical.follow(Material(), start, [12.8, 13.5], nev=1, sigma_tol=1e-4)
+    direct = marginal_curve.follow(Material(), start, [12.8, 13.5], nev=1, sigma_tol=1e-4)
     for r in direct:
         at = {"margin": 0, "h_curve": r["h"]}
         assert float(ds.curve_nubar.sel(at)) == r["nubar"] and float(ds.curve_k_c.sel(at)) == r["k_c"]

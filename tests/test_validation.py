@@ -17,9 +17,7 @@ import pytest
 import granslepc
 from conftest import POINT_B, clean_env, mpirun, point_b_job, signal_one_rank
 from granslepc import ranges
-from granslepc.cli import commands
-from granslepc.cli import parser
-from granslepc.cli import process
+from granslepc.cli import commands, parser, process
 from granslepc.errors import InputError
 from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.jobs import runner, spec as job

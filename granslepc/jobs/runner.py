@@ -31,7 +31,7 @@ from .. import files, parallel
 from ..flows import inverse
 from ..flows.baseflow import NoSteadyFlow
 from ..io import netcdf
-from ..studies import critical, dispersion, oblique
+from ..studies import critical, dispersion, marginal_curve, oblique
 from ..version import __version__
 from .output import write_sweep
 from .spec import STATUS, Job, JobError, Task
@@ -89,7 +89,7 @@ def execute(job: Job, task: Task, comm) -> dict:
             if why:
                 record["message"] = why
         elif task.kind == "follow":
-            curve = critical.follow(job.material, task.params["start"], task.params["h"], job.problem,
+            curve = marginal_curve.follow(job.material, task.params["start"], task.params["h"], job.problem,
                                     nev=job.marginal_nev, check=job.marginal_check, comm=comm, **job.solver)
             record["curve"] = curve
             lost = [r["lost"] for r in curve if "lost" in r]

@@ -15,7 +15,7 @@ kx = [0.0, 0.05]      # optional: oblique modes (increasing from 0; complex PETS
 h = [6.0, 8.0, 12.8]
 nubar_window = [0.02, 0.4]
 n_scan = 8
-[marginal]            # optional: the marginal curve by continuation (critical.follow) from known margins
+[marginal]            # optional: the marginal curve by continuation (marginal_curve.follow) from known margins
 start = [{h = 9.0, nubar = 0.1648, k_c = 0.253}]   # approximate margins (e.g. of `granslepc critical`)
 h = [8.0, 9.0, 10.0, 12.8, 16.0]                   # followed both ways from each start's h
 nev = 2

@@ -1,5 +1,5 @@
 """The marginal curve of the (h, nubar) plane (the paper's figure 4; e 0.6, phi 0.05) by continuation
-(granslepc.studies.critical.follow): one critical search at H_START, then each of its margins followed up and down in
+(granslepc.studies.marginal_curve.follow): one critical search at H_START, then each of its margins followed up and down in
 h until the continuation is lost (where two margins meet, near the nose of the unstable region). Timed; the
 records go to OUT.json.
 
@@ -13,7 +13,7 @@ import time
 
 from granslepc.numerics import threads
 from granslepc.physics.model import Material
-from granslepc.studies import critical
+from granslepc.studies import critical, marginal_curve
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
 
@@ -36,7 +36,7 @@ def main(out, h_start=9.0, *known):
     for margin in margins:
         for hs in ([h for h in UP if h > h_start], [h for h in DOWN if h < h_start]):
             t = time.time()
-            records = critical.follow(material, {"h": h_start, **margin}, hs, **SOLVE)
+            records = marginal_curve.follow(material, {"h": h_start, **margin}, hs, **SOLVE)
             branches.append({"start": {"h": h_start, **margin}, "records": records, "seconds": time.time() - t})
             logging.info("branch from nubar %.5f towards h %g: %d thicknesses in %.0f s", margin["nubar"], hs[-1],
                          sum("lost" not in r for r in records), time.time() - t)
