@@ -162,6 +162,10 @@ def _spectrum_args(p):
     if p.prog.split()[-1] == "spectrum":
         p.add_argument("--allow-partial", action="store_true",
                        help="exit 0 even when no physical mode converged (default: exit code 4)")
+        p.add_argument("--confirm-n", type=int, metavar="N",
+                       help="after the resolution, re-solve each physical mode at N points (FD, MUMPS over the "
+                            "MPI ranks; up to 50000 and beyond within --max-memory): the confirmed eigenvalue, "
+                            "its difference, time and memory per rank")
 
 
 def _dispersion_args(p):
@@ -368,6 +372,9 @@ def run_spectrum(a, petsc_argv, material=None, flow=None):
     problem, solve = _solve_options(a, PETSc)
     result = spectrum.compute(problem.at(flow, a.k), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
                               target=a.target, **solve)
+    if getattr(a, "confirm_n", None):
+        result.info["confirmation"] = [c.summary() for c in spectrum.confirm(result, a.confirm_n, comm=solve["comm"],
+                                                                            max_memory=a.max_memory)]
     result.info["petsc_options"] = PETSc.Options().getAll()
     result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)
     rank = PETSc.COMM_WORLD.getRank()
@@ -415,6 +422,13 @@ def _report(flow, result, as_json):
     print(f"{'Re sigma':>16s} {'Im sigma (+-)':>16s} {'error':>10s} {'residual':>10s}  kind")
     for m in result.modes:
         print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {m.kind}")
+    for c in info.get("confirmation", []):
+        found = ("none converged" if c["confirmed_re"] is None else
+                 f"{c['confirmed_re']:.10f} {c['confirmed_im']:+.10f} i, |difference| {c['difference']:.1e}")
+        mumps = (f", MUMPS {c['memory']['mumps_factor_mib_max_rank']:.0f} MiB on the largest rank"
+                 if "mumps_factor_mib_max_rank" in c["memory"] else "")
+        print(f"confirmed at n {c['n']}: {c['re']:.10f} {c['im']:+.10f} i -> {found} ({c['seconds']:.2f} s, peak "
+              f"resident {', '.join(f'{m:.0f}' for m in c['memory']['peak_rss_mib'])} MiB per rank{mumps})")
     counts = {kind: sum(m.kind == kind for m in result.rejected) for kind in ("spurious", "continuum")}
     print(f"rejected on the way: {counts['spurious']} spurious, {counts['continuum']} continuum ({info['walks']} "
           f"walking into it as n grows)")

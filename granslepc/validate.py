@@ -40,6 +40,7 @@ RANGES = {
     "nev": (1, 50, True, True, True, "number of modes"),
     "n": (16, 10 ** 6, True, True, True, "grid points"),
     "n_max": (16, 10 ** 6, True, True, True, "grid points"),
+    "confirm_n": (40, 10 ** 6, True, True, True, "grid points of the confirmation (FD)"),
     "sigma_tol": (1e-14, 1.0, True, True, False, "relative eigenvalue error target"),
     "scout_n": (40, 2000, True, True, True, "grid points of the scout"),
     "gravity": (0.0, 100.0, True, True, False, "scale of gravity"),
@@ -71,6 +72,9 @@ PAIRS = {"theta_range": ((RANGES["theta"],) * 2, True), "nu_wall_range": ((RANGE
 OUTPUT_FILES = ("output", "output_prefix")
 OUTPUT_FOLDERS = ("output_dir",)
 MEMORY_FRACTION = 0.8      # default --max-memory: this fraction of the machine's memory
+FD_FILL = 5                # memory_needed's FD fill factor: the peak RSS of a solve grows by 38 KiB per point
+                           # (n 10000-50000, 1 rank; 39 KiB estimated), MUMPS's factors (INFOG(22)) by 21 KiB
+                           # (run/bench/largen, README)
 
 
 UNITS = {"theta": "degrees", "profile_theta": "degrees", "theta_range": "degrees", "h": "d", "h_max": "d",
@@ -187,12 +191,13 @@ def _output_file(name: str, path: str) -> None:
 def memory_needed(method: str, n: int, order: int = 8) -> float:
     """Bytes the largest factorisation at n points needs, roughly: Chebyshev (cheb, mdcheb): the dense complex
     LU of the 5n x 5n pencil plus its two real matrices; FD: the banded LU (half-bandwidth 5 (order / 2 + 1)) of the
-    real-equivalent form (10 n unknowns) with a fill factor of 4, MUMPS's workspace included."""
+    real-equivalent form (10 n unknowns) with a fill factor of FD_FILL, the matrices and MUMPS's workspace
+    included (all ranks together)."""
     size = 5 * n
     if method in ("cheb", "mdcheb"):
         return 16.0 * size ** 2 + 2 * 8.0 * size ** 2
     band = 5 * (order // 2 + 1)
-    return 4 * 8.0 * (2 * size) * (2 * 2 * band + 1)
+    return FD_FILL * 8.0 * (2 * size) * (2 * 2 * band + 1)
 
 
 def machine_memory() -> float:
@@ -230,6 +235,9 @@ def arguments(a) -> None:
         output(_option(dest), values.get(dest), folder=True)
     if values.get("method") is not None and values.get("n") is not None:
         memory("--n", a.method, a.n, a.n_max, a.order, a.max_memory, " (raise it with --max-memory GIB)")
+    if values.get("confirm_n") is not None:
+        memory("--confirm-n", "fd", a.confirm_n, a.confirm_n, a.order if a.method == "fd" else 8, a.max_memory,
+               " (raise it with --max-memory GIB)")
 
 
 def memory(name: str, method: str, n: int, n_max: int | None = None, order: int = 8,

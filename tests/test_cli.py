@@ -74,6 +74,29 @@ def test_spectrum_json_and_hdf5(tmp_path):
 
 
 @pytest.mark.slow
+def test_spectrum_confirm_n_json_text_and_hdf5(tmp_path):
+    """--confirm-n: each physical mode re-solved at that n, in the JSON, the text report and the file."""
+    import h5py
+    sigma = "0.05898060+0.07166607i"
+    args = ["spectrum", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2", "--nev", "1",
+            "--near", sigma, "--confirm-n", "2500"]
+    r = run([*args, "--json", "-o", str(tmp_path / "s.h5")], tmp_path)
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout, parse_constant=lambda name: pytest.fail(f"bare {name} in the JSON"))
+    (c,) = res["confirmation"]
+    lead = res["eigenvalues"][0]
+    assert (c["re"], c["im"], c["n"]) == (lead["re"], lead["im"], 2500) and c["seconds"] > 0
+    assert c["difference"] < 1e-10 and abs(complex(c["confirmed_re"], c["confirmed_im"]) - complex(
+        lead["re"], lead["im"])) == pytest.approx(c["difference"], rel=1e-6)
+    assert len(c["memory"]["peak_rss_mib"]) == 1
+    with h5py.File(tmp_path / "s.h5") as fh:
+        assert json.loads(fh.attrs["solver_confirmation"])[0]["n"] == 2500
+    r = run(args, tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert f"confirmed at n 2500: {lead['re']:.10f}" in r.stdout and "|difference|" in r.stdout
+
+
+@pytest.mark.slow
 @pytest.mark.scalar
 @pytest.mark.parametrize("target", ["-0.03+0.06i", "-0.1"])
 def test_petsc_options_override_and_are_reported(tmp_path, target):

@@ -29,6 +29,8 @@ CASES = [
     ([*SPEC, "--n", "1000000000"], 2, "--n "),
     ([*SPEC, "--method", "cheb", "--n", "100000"], 2, "GiB"),
     ([*SPEC, "--n", "20000", "--max-memory", "0.01"], 2, "--max-memory"),
+    ([*SPEC, "--confirm-n", "10"], 2, "--confirm-n"),
+    ([*SPEC, "--confirm-n", "100000", "--max-memory", "0.2"], 2, "--confirm-n 100000"),
     ([*SPEC, "--target", "nan"], 2, "eigenvalue must be finite"),
     ([*SPEC, "--target", "inf"], 2, "eigenvalue must be"),
     ([*SPEC, "--target", "0.1", "--near", "0.2"], 2, "not both"),

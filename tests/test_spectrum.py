@@ -5,6 +5,7 @@ import pytest
 
 from conftest import POINT_B, PROPAGATING, STATIONARY, flow
 from granslepc import solver, spectrum
+from granslepc.errors import InputError
 from granslepc.operator import StabilityProblem
 
 THIN = (18.613039587195143, 0.21857469557225992)   # h 5, nubar 0.2 (inverse map from the guess 18.6, 0.21)
@@ -206,3 +207,26 @@ def test_real_form_equals_complex_form(is_real):
     np.testing.assert_allclose(np.abs(a.fields), np.abs(c.fields), atol=1e-7)
     mirror = spectrum.compute(StabilityProblem(b, 0.2, real=False), n=300, target=a.sigma.conjugate(), nev=1)
     assert abs(mirror.modes[0].sigma - a.sigma) < 1e-9  # found at -i, reported as its Im > 0 member
+
+
+SIGMA_B = 0.0589805999862 + 0.0716660664632j   # point B, k 0.2: FD order 8 at n 1200, error 1.3e-12
+
+
+def test_confirmation_at_a_larger_n_reproduces_the_resolved_mode(is_real):
+    """spectrum.confirm re-solves each physical mode at one larger n: point B's mode again to its round-off
+    level (FD order 8: differences grow from 1e-11 at n 3000 to 1e-9 at 50000, run/bench/largen)."""
+    result = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2, real=is_real), nev=1,
+                              near=[SIGMA_B * (1 + 1e-4)])
+    assert result.physical
+    (c,) = spectrum.confirm(result, 3000)
+    assert c.n == 3000 and c.sigma == result.physical[0].sigma and c.seconds > 0
+    assert c.difference < 1e-10 and abs(c.confirmed - SIGMA_B) < 1e-10, c
+    assert len(c.memory["peak_rss_mib"]) == 1
+
+
+def test_confirmation_is_refused_beyond_the_memory_limit():
+    result = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2), nev=1, near=[SIGMA_B], n=200, n_max=200)
+    with pytest.raises(InputError, match="^n 200000 .* more than the limit of 0.5 GiB"):
+        spectrum.confirm(result, 200000, max_memory=0.5)
+    with pytest.raises(InputError, match="^n must be an integer in \\[40"):
+        spectrum.confirm(result, 20)

@@ -87,17 +87,17 @@ def test_a_grid_is_checked_before_it_is_allocated():
 
 def test_a_job_s_resolution_meets_the_same_memory_limit_as_the_command_line_s(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(validate, "machine_memory", lambda: 2.0 ** 30)   # limit: 0.8 GiB
-    n = 40000   # FD order 8: 4 x 8 bytes x (10 n unknowns) x (4 x 25 + 1) = 1.204 GiB
+    n = 40000   # FD order 8: 5 x 8 bytes x (10 n unknowns) x (4 x 25 + 1) = 1.505 GiB
     path = tmp_path / "job.toml"
     path.write_text(f"[solver]\nn = {n}\n" + FLOWS)
     assert cli.main(["sweep", str(path), "-o", str(tmp_path / "out.h5")]) == 2
     from_job = capsys.readouterr().err
-    assert f"[solver] n {n} (up to n = {n}) with method fd needs about 1.2 GiB, more than the limit of 0.8 GiB" \
+    assert f"[solver] n {n} (up to n = {n}) with method fd needs about 1.51 GiB, more than the limit of 0.8 GiB" \
         in from_job
     assert cli.main(["spectrum", "--theta", "20", "--nu-wall", "0.1", "--k", "0.2", "--n", str(n)]) == 2
     from_cli = capsys.readouterr().err
-    assert f"--n {n} (up to n = {n}) with method fd needs about 1.2 GiB, more than the limit of 0.8 GiB" in from_cli
-    path.write_text(f"[solver]\nn = {n // 2}\n" + FLOWS)   # 0.602 GiB: within the limit
+    assert f"--n {n} (up to n = {n}) with method fd needs about 1.51 GiB, more than the limit of 0.8 GiB" in from_cli
+    path.write_text(f"[solver]\nn = {n // 2}\n" + FLOWS)   # 0.752 GiB: within the limit
     assert job.load(str(path)).solver["n"] == n // 2
 
 
@@ -181,7 +181,7 @@ def test_eigenmodes_refuses_what_is_not_a_flow():
 
 def test_the_memory_limit_holds_for_the_api_too(point_b, monkeypatch):
     monkeypatch.setattr(validate, "machine_memory", lambda: 2.0 ** 30)
-    with pytest.raises(InputError, match=r"^n 40000 \(up to n = 40000\) with method fd needs about 1.2 GiB"):
+    with pytest.raises(InputError, match=r"^n 40000 \(up to n = 40000\) with method fd needs about 1.51 GiB"):
         granslepc.eigenmodes(point_b, k=0.2, n=40000)
 
 
