@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from conftest import POINT_B, flow
+from test_grid import H16, H30
 
 from granslepc import discretization, multidomain, solver, spectrum
 from granslepc.errors import InputError
@@ -95,3 +96,20 @@ def test_dense_flow_two_real_modes_agree_with_fd(is_real):
     assert [m.kind for m in md] == ["physical"] * 2
     for a, b in zip(md, fd):
         assert abs(a.sigma.imag) < 1e-10 and abs(a.sigma - b.sigma) < 1e-6, (a.sigma, b.sigma)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("theta_nu, near, md_tol, agree", [
+    (H16, [-0.0506416 + 0.0901202j, -0.1295042 + 0.3021657j], 1e-8, 1e-9),    # measured 1.7e-10, 1.4e-11
+    (H30, [0.1150327 + 0.0348378j, -0.0546239 + 0.4219378j], 2e-7, 1e-9)],    # measured 4.6e-11, 2.8e-11
+    ids=["h16-nubar0.3", "h30-nubar0.1"])
+def test_thick_and_dense_flows_rightmost_modes_by_both_discretizations(theta_nu, near, md_tol, agree, is_real):
+    """k 0.2: the two rightmost modes of the default run (run/bench/dense) resolved by FD order 8 on the
+    adapted grid (n 2025 at h 16, 600 at h 30, error <= 1e-8 |sigma|) and by mdcheb at n 450 (its own error
+    against n 300: 4e-10 and 2e-9 at h 16, 7e-11 and 3e-8 at h 30), the two agreeing to 1e-9."""
+    problem = StabilityProblem(flow(*theta_nu), 0.2, real=is_real)
+    fd = spectrum.compute(problem, nev=2, near=near).modes
+    md = spectrum.compute(problem, nev=2, method="mdcheb", n=450, n_max=450, near=near, sigma_tol=md_tol).modes
+    assert [m.kind for m in fd] == [m.kind for m in md] == ["physical"] * 2, (fd, md)
+    for a, b in zip(fd, md):
+        assert abs(a.sigma - b.sigma) < agree, (a.sigma, b.sigma)
