@@ -73,16 +73,15 @@ def test_spectrum_json_and_hdf5(tmp_path):
     assert_conventions(out, (None, "eigenfunctions", "baseflow", "rejected"))
 
 
-@pytest.mark.slow
-def test_spectrum_confirm_n_json_text_and_hdf5(tmp_path):
+def test_spectrum_confirm_n_json_text_and_hdf5(tmp_path, capsys):
     """--confirm-n: each physical mode re-solved at that n, in the JSON, the text report and the file."""
     import h5py
-    sigma = "0.05898060+0.07166607i"
+
+    from granslepc import cli
     args = ["spectrum", "--theta", str(POINT_B[0]), "--nu-wall", str(POINT_B[1]), "--k", "0.2", "--nev", "1",
-            "--near", sigma, "--confirm-n", "2500"]
-    r = run([*args, "--json", "-o", str(tmp_path / "s.h5")], tmp_path)
-    assert r.returncode == 0, r.stderr
-    res = json.loads(r.stdout, parse_constant=lambda name: pytest.fail(f"bare {name} in the JSON"))
+            "--near", "0.05898060+0.07166607i", "--confirm-n", "2500"]
+    assert cli.main([*args, "--json", "-o", str(tmp_path / "s.h5")]) == 0
+    res = json.loads(capsys.readouterr().out, parse_constant=lambda name: pytest.fail(f"bare {name} in the JSON"))
     (c,) = res["confirmation"]
     lead = res["eigenvalues"][0]
     assert (c["re"], c["im"], c["n"]) == (lead["re"], lead["im"], 2500) and c["seconds"] > 0
@@ -91,9 +90,9 @@ def test_spectrum_confirm_n_json_text_and_hdf5(tmp_path):
     assert len(c["memory"]["peak_rss_mib"]) == 1
     with h5py.File(tmp_path / "s.h5") as fh:
         assert json.loads(fh.attrs["solver_confirmation"])[0]["n"] == 2500
-    r = run(args, tmp_path)
-    assert r.returncode == 0, r.stderr
-    assert f"confirmed at n 2500: {lead['re']:.10f}" in r.stdout and "|difference|" in r.stdout
+    assert cli.main(args) == 0
+    out = capsys.readouterr().out
+    assert f"confirmed at n 2500: {lead['re']:.10f}" in out and "|difference|" in out
 
 
 @pytest.mark.slow
