@@ -106,10 +106,14 @@ def test_dense_flow_two_real_modes_agree_with_fd(is_real):
 def test_thick_and_dense_flows_rightmost_modes_by_both_discretizations(theta_nu, near, md_tol, agree, is_real):
     """k 0.2: the two rightmost modes of the default run (run/bench/dense) resolved by FD order 8 on the
     adapted grid (n 2025 at h 16, 600 at h 30, error <= 1e-8 |sigma|) and by mdcheb at n 450 (its own error
-    against n 300: 4e-10 and 2e-9 at h 16, 7e-11 and 3e-8 at h 30), the two agreeing to 1e-9."""
+    against n 300: 4e-10 and 2e-9 at h 16, 7e-11 and 3e-8 at h 30), the two agreeing to 1e-9; the mdcheb
+    result confirmed by FD at n 3000 (spectrum.confirm after another method) to 1e-9 too."""
     problem = StabilityProblem(flow(*theta_nu), 0.2, real=is_real)
     fd = spectrum.compute(problem, nev=2, near=near).modes
-    md = spectrum.compute(problem, nev=2, method="mdcheb", n=450, n_max=450, near=near, sigma_tol=md_tol).modes
+    result = spectrum.compute(problem, nev=2, method="mdcheb", n=450, n_max=450, near=near, sigma_tol=md_tol)
+    md = result.modes
     assert [m.kind for m in fd] == [m.kind for m in md] == ["physical"] * 2, (fd, md)
     for a, b in zip(fd, md):
         assert abs(a.sigma - b.sigma) < agree, (a.sigma, b.sigma)
+    # the mdcheb modes confirmed by FD order 8 at n 3000 (spectrum.confirm), as the FD resolution found them
+    assert all(c.difference < agree for c in spectrum.confirm(result, 3000))
