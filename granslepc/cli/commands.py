@@ -83,7 +83,7 @@ def cmd_baseflow(a, petsc_argv):
 
 
 def _check_solver_args(a):
-    """What validate.arguments cannot know: the resolution's minimum for the method and order."""
+    """What ranges.arguments cannot know: the resolution's minimum for the method and order."""
     from ..stability.spectrum import check_resolution
     check_resolution(a.method, a.n, a.order)
 
@@ -133,6 +133,9 @@ def run_spectrum(a, petsc_argv, material=None, flow=None):
     problem, solve = _solve_options(a, PETSc)
     result = spectrum.compute(problem.at(flow, a.k), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
                               target=a.target, **solve)
+    if getattr(a, "confirm_n", None):
+        result.info["confirmation"] = [c.summary() for c in spectrum.confirm(result, a.confirm_n, comm=solve["comm"],
+                                                                            max_memory=a.max_memory)]
     result.info["petsc_options"] = PETSc.Options().getAll()
     result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)
     rank = PETSc.COMM_WORLD.getRank()

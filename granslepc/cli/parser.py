@@ -164,6 +164,10 @@ def _spectrum_args(p):
     if p.prog.split()[-1] == "spectrum":
         _option(p, "--allow-partial", action="store_true",
                 help="exit 0 even when no physical mode converged (default: exit code 4)")
+        _option(p, "--confirm-n", type=int, metavar="N",
+                help="after the resolution, re-solve each physical mode at N points (FD, MUMPS over the MPI ranks; "
+                     "up to 50000 and beyond within --max-memory): the confirmed eigenvalue, its difference, time "
+                     "and memory per rank")
 
 
 def _dispersion_args(p):

@@ -42,6 +42,13 @@ def report(flow, result, as_json):
     print(f"{'Re sigma':>16s} {'Im sigma (+-)':>16s} {'error':>10s} {'residual':>10s}  kind")
     for m in result.modes:
         print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {m.kind}")
+    for c in info.get("confirmation", []):
+        found = ("none converged" if c["confirmed_re"] is None else
+                 f"{c['confirmed_re']:.10f} {c['confirmed_im']:+.10f} i, |difference| {c['difference']:.1e}")
+        mumps = (f", MUMPS {c['memory']['mumps_factor_mib_max_rank']:.0f} MiB on the largest rank"
+                 if "mumps_factor_mib_max_rank" in c["memory"] else "")
+        print(f"confirmed at n {c['n']}: {c['re']:.10f} {c['im']:+.10f} i -> {found} ({c['seconds']:.2f} s, peak "
+              f"resident {', '.join(f'{m:.0f}' for m in c['memory']['peak_rss_mib'])} MiB per rank{mumps})")
     counts = {kind: sum(m.kind == kind for m in result.rejected) for kind in ("spurious", "continuum")}
     print(f"rejected on the way: {counts['spurious']} spurious, {counts['continuum']} continuum ({info['walks']} "
           f"walking into it as n grows)")

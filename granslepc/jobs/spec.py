@@ -28,7 +28,7 @@ grid = "adapted"      # or "malik" (spectrum.GRIDS)
 gravity = 1.0
 dissipation = 1.0     # 0: the paper's gamma = 0
 ```
-Every value passes the command line's checks of the option of the same name (validate.RANGES, CHOICES and the
+Every value passes the command line's checks of the option of the same name (ranges.RANGES, CHOICES and the
 memory estimate of [solver] n), the message naming the section and key; a grid {min, max, n} is checked, n at
 most MAX_TASKS, before it is made, and the task count before the tasks are.
 A job needs [flows] with [modes], [critical] or [marginal] (any of them together). Every task is one flow of
@@ -61,7 +61,7 @@ SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "bulk_viscosity", "pap
             "solver": {"n", "method", "order", "sigma_tol", "n_max", "scout_n", "grid", "farfield"},
             "mechanism": {"gravity", "dissipation"}}
 MAX_TASKS = 100000
-COUNT = (1, MAX_TASKS, True, True, True, "points of the grid")   # a validate.RANGES entry
+COUNT = (1, MAX_TASKS, True, True, True, "points of the grid")   # a ranges.RANGES entry
 MATERIAL_NUMBERS = ("e", "e_w", "phi", "nu_m")
 
 
@@ -119,7 +119,7 @@ class Job:
 
 
 def _numbers(section, key, value, spec=None, minimum=1):
-    """An increasing list of numbers, each within spec (default validate.RANGES[key]); a {min, max, n} table:
+    """An increasing list of numbers, each within spec (default ranges.RANGES[key]); a {min, max, n} table:
     evenly spaced, n bounded by MAX_TASKS before anything is allocated."""
     where = f"[{section}] {key}"
     spec = spec or ranges.RANGES[key]
@@ -142,7 +142,7 @@ def _numbers(section, key, value, spec=None, minimum=1):
 
 
 def _checked(check, *args):
-    """check(*args), a validate function, its InputError as a JobError (the name is the section and key)."""
+    """check(*args), a ranges function, its InputError as a JobError (the name is the section and key)."""
     try:
         check(*args)
     except InputError as exc:
@@ -150,13 +150,13 @@ def _checked(check, *args):
 
 
 def _ranged(section, key, value, spec=None):
-    """value within spec (default: the command line's range of the option of the same name, validate.RANGES)."""
+    """value within spec (default: the command line's range of the option of the same name, ranges.RANGES)."""
     _checked(ranges.number, f"[{section}] {key}", value, spec or ranges.RANGES[key])
     return value
 
 
 def _chosen(section, key, value):
-    """value one of the command line's choices of the option of the same name (validate.CHOICES)."""
+    """value one of the command line's choices of the option of the same name (ranges.CHOICES)."""
     _checked(ranges.choice, f"[{section}] {key}", value, ranges.CHOICES[key])
     return value
 
