@@ -12,7 +12,7 @@ SIGMA_TOL = 1e-8          # default target on |sigma(n) - sigma(n / GROWTH)| / m
 SIGMA_FLOOR = 0.01        # below this |sigma| the target is absolute (sigma_tol SIGMA_FLOOR): e.g. a stationary
                           # marginal mode, sigma -> 0, is resolved in absolute terms
 SCOUT_N = 100             # points of the dense scout that locates the candidates
-GRID = "adapted"          # default map s -> z (spectrum.Setup.mapping)
+GRID = "adapted"          # default map s -> z (stability.domain.Setup.mapping)
 
 
 @dataclasses.dataclass(frozen=True)

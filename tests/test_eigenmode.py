@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from granslepc.stability import eigenmode, perturbation, spectrum
+from granslepc.stability import domain, eigenmode, perturbation
 from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B, assert_conventions, flow
@@ -41,7 +41,7 @@ def mode_b():
     return eigenmode.compute(problem, n=400, sigma_tol=1e-6)
 
 
-@pytest.mark.parametrize("grid", spectrum.GRIDS)
+@pytest.mark.parametrize("grid", domain.GRIDS)
 def test_the_mechanism_split_is_of_the_mode_s_own_grid(grid):
     """The split's two-sided solve assembles the pencil of the mode (its grid, resolution, domain): the same
     eigenvalue, to the solver's accuracy (the other grid's differs by the discretization error)."""

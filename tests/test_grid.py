@@ -1,4 +1,4 @@
-"""The adapted grid (grid.AdaptedMap, spectrum.Setup(grid='adapted')): the map itself, and the eigenvalues
+"""The adapted grid (grid.AdaptedMap, domain.Setup(grid='adapted')): the map itself, and the eigenvalues
 it gives at point B and at thick dense flows (sharp free surface) against the Malik map."""
 import json
 import subprocess
@@ -10,7 +10,7 @@ import pytest
 from conftest import POINT_B, flow
 from granslepc.errors import InputError
 from granslepc.numerics import eigensolvers, grid
-from granslepc.stability import spectrum
+from granslepc.stability import domain, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 SIGMA_B = 0.0589805999857 + 0.0716660664630j   # point B, k 0.2 (known to 1e-10)
@@ -61,7 +61,7 @@ def test_bad_monitor_or_share_is_refused(bad):
 
 def test_setup_refuses_an_unknown_grid():
     with pytest.raises(InputError, match="grid"):
-        spectrum.Setup.of(StabilityProblem(flow(*POINT_B), 0.2), "fd", 8, None, None, "uniform")
+        domain.Setup.of(StabilityProblem(flow(*POINT_B), 0.2), "fd", 8, None, None, "uniform")
 
 
 def test_point_b_on_the_adapted_grid(is_real):
@@ -72,7 +72,7 @@ def test_point_b_on_the_adapted_grid(is_real):
 
 
 def sigmas(theta_nu, target, ns, kind):
-    setup = spectrum.Setup.of(StabilityProblem(flow(*theta_nu), 0.2, real=True), "fd", 8, None, None, kind)
+    setup = domain.Setup.of(StabilityProblem(flow(*theta_nu), 0.2, real=True), "fd", 8, None, None, kind)
     out = []
     for n in ns:
         _, A, B, _ = setup.matrices(n)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, flow
-from granslepc.stability import spectrum
+from granslepc.stability import confirmation, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 
@@ -42,10 +42,10 @@ def test_two_ranks_equal_serial(petsc, world, point_b):
 
 @pytest.mark.mpi
 def test_confirmation_two_ranks_equal_serial(petsc, world, point_b):
-    """spectrum.confirm at n 4000: the rows assembled and factorised (MUMPS) over both ranks, as serial, within
+    """confirmation.confirm at n 4000: the rows assembled and factorised (MUMPS) over both ranks, as serial, within
     the memory estimate."""
     result = spectrum.compute(point_b, nev=1, n=300, near=[0.0589806 + 0.0716661j], comm=petsc.COMM_SELF)
-    (par,), (ser,) = (spectrum.confirm(result, 4000, comm=c) for c in (world, petsc.COMM_SELF))
+    (par,), (ser,) = (confirmation.confirm(result, 4000, comm=c) for c in (world, petsc.COMM_SELF))
     assert par.confirmed == pytest.approx(ser.confirmed, abs=1e-10) and par.difference < 1e-9
     assert len(par.memory["peak_rss_mib"]) == world.getSize() and par.memory["mumps_factor_mib_max_rank"] > 0
     # the memory check's estimate bounds MUMPS's factors on all ranks (measured 118 of 193 MiB at n 5000)

@@ -9,7 +9,7 @@ from test_grid import H16, H30
 
 from granslepc.errors import InputError
 from granslepc.numerics import discretization, eigensolvers, multidomain
-from granslepc.stability import spectrum
+from granslepc.stability import confirmation, spectrum
 from granslepc.stability.problem import BoundaryRow, StabilityProblem
 
 # (theta, nu0(0)) of the dense flow h 12.8, nubar 0.224 (from the (h, nubar) inversion; the test checks them)
@@ -108,7 +108,7 @@ def test_thick_and_dense_flows_rightmost_modes_by_both_discretizations(theta_nu,
     """k 0.2: the two rightmost modes of the default run (run/bench/dense) resolved by FD order 8 on the
     adapted grid (n 2025 at h 16, 600 at h 30, error <= 1e-8 |sigma|) and by mdcheb at n 450 (its own error
     against n 300: 4e-10 and 2e-9 at h 16, 7e-11 and 3e-8 at h 30), the two agreeing to 1e-9; the mdcheb
-    result confirmed by FD at n 3000 (spectrum.confirm after another method) to 1e-9 too."""
+    result confirmed by FD at n 3000 (confirmation.confirm after another method) to 1e-9 too."""
     problem = StabilityProblem(flow(*theta_nu), 0.2, real=is_real)
     fd = spectrum.compute(problem, nev=2, near=near).modes
     result = spectrum.compute(problem, nev=2, method="mdcheb", n=450, n_max=450, near=near, sigma_tol=md_tol)
@@ -116,5 +116,5 @@ def test_thick_and_dense_flows_rightmost_modes_by_both_discretizations(theta_nu,
     assert [m.kind for m in fd] == [m.kind for m in md] == ["physical"] * 2, (fd, md)
     for a, b in zip(fd, md):
         assert abs(a.sigma - b.sigma) < agree, (a.sigma, b.sigma)
-    # the mdcheb modes confirmed by FD order 8 at n 3000 (spectrum.confirm), as the FD resolution found them
-    assert all(c.difference < agree for c in spectrum.confirm(result, 3000))
+    # the mdcheb modes confirmed by FD order 8 at n 3000 (confirmation.confirm), as the FD resolution found them
+    assert all(c.difference < agree for c in confirmation.confirm(result, 3000))

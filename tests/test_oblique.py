@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from granslepc.stability import spectrum
+from granslepc.stability import domain, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B, flow
@@ -50,7 +50,7 @@ def test_the_continuum_moves_off_the_real_axis(complex_build):
     """The continuous spectrum is the curve sigma_loc(z) - i kx u0(z): its imaginary parts span -kx u0 over
     the heights, and no reported mode lies on it."""
     problem = StabilityProblem(flow(*POINT_B), K, kx=0.05, real=False)
-    curve = problem.continuum_curve(spectrum.default_z_max(12.8, K))
+    curve = problem.continuum_curve(domain.default_z_max(12.8, K))
     base = flow(*POINT_B)
     assert curve.imag.max() == pytest.approx(-0.05 * base.u_slip, rel=1e-3)
     assert curve.imag.min() < -0.05 * base.u_slip * 1.3

@@ -6,7 +6,7 @@ import pytest
 from conftest import POINT_B, PROPAGATING, STATIONARY, flow
 from granslepc.errors import InputError
 from granslepc.numerics import eigensolvers
-from granslepc.stability import spectrum
+from granslepc.stability import confirmation, domain, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 THIN = (18.613039587195143, 0.21857469557225992)   # h 5, nubar 0.2 (inverse map from the guess 18.6, 0.21)
@@ -100,7 +100,7 @@ def test_continuum_segment_bounds_the_crowd(is_real):
     left of sigma_c lie isolated real modes that the two resolutions reproduce."""
     problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
     modes = spectrum.dense(problem, "fd", n=225, order=6)
-    lo, hi = (c.real for c in problem.continuum_curve(spectrum.default_z_max(12.8, 0.2)))
+    lo, hi = (c.real for c in problem.continuum_curve(domain.default_z_max(12.8, 0.2)))
     assert lo < -1 and hi == 0
     crowd = [m.sigma.real for m in modes if abs(m.sigma.imag) < 1e-9 and m.kind == "continuum" and abs(m.sigma) > 1e-8
              and abs(m.sigma) < 10 * abs(lo)]   # far left: isolated real modes and spurious ones
@@ -214,12 +214,12 @@ SIGMA_B = 0.0589805999862 + 0.0716660664632j   # point B, k 0.2: FD order 8 at n
 
 
 def test_confirmation_at_a_larger_n_reproduces_the_resolved_mode(is_real):
-    """spectrum.confirm re-solves each physical mode at one larger n: point B's mode again to its round-off
+    """confirmation.confirm re-solves each physical mode at one larger n: point B's mode again to its round-off
     level (FD order 8: differences grow from 1e-11 at n 3000 to 1e-9 at 50000, run/bench/largen)."""
     result = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2, real=is_real), nev=1,
                               near=[SIGMA_B * (1 + 1e-4)])
     assert result.physical
-    (c,) = spectrum.confirm(result, 3000)
+    (c,) = confirmation.confirm(result, 3000)
     assert c.n == 3000 and c.sigma == result.physical[0].sigma and c.seconds > 0
     assert c.difference < 1e-10 and abs(c.confirmed - SIGMA_B) < 1e-10, c
     assert len(c.memory["peak_rss_mib"]) == 1
@@ -228,6 +228,6 @@ def test_confirmation_at_a_larger_n_reproduces_the_resolved_mode(is_real):
 def test_confirmation_is_refused_beyond_the_memory_limit():
     result = spectrum.compute(StabilityProblem(flow(*POINT_B), 0.2), nev=1, near=[SIGMA_B], n=200, n_max=200)
     with pytest.raises(InputError, match="^n 200000 .* more than the limit of 0.5 GiB"):
-        spectrum.confirm(result, 200000, max_memory=0.5)
+        confirmation.confirm(result, 200000, max_memory=0.5)
     with pytest.raises(InputError, match="^n must be an integer in \\[40"):
-        spectrum.confirm(result, 20)
+        confirmation.confirm(result, 20)

@@ -84,7 +84,7 @@ def cmd_baseflow(a, petsc_argv):
 
 def _check_solver_args(a):
     """What ranges.arguments cannot know: the resolution's minimum for the method and order."""
-    from ..stability.spectrum import check_resolution
+    from ..stability.domain import check_resolution
     check_resolution(a.method, a.n, a.order)
 
 
@@ -126,6 +126,7 @@ def _check_spectrum_args(a, petsc_argv):
 
 def run_spectrum(a, petsc_argv, material=None, flow=None):
     from ..stability import spectrum
+    from ..stability import confirmation
     _check_spectrum_args(a, petsc_argv)
     PETSc, _ = petsc_env.import_petsc(_scalar_for(a), petsc_argv)
     material = material or _material(a)
@@ -134,7 +135,7 @@ def run_spectrum(a, petsc_argv, material=None, flow=None):
     result = spectrum.compute(problem.at(flow, a.k), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
                               target=a.target, **solve)
     if getattr(a, "confirm_n", None):
-        result.info["confirmation"] = [c.summary() for c in spectrum.confirm(result, a.confirm_n, comm=solve["comm"],
+        result.info["confirmation"] = [c.summary() for c in confirmation.confirm(result, a.confirm_n, comm=solve["comm"],
                                                                             max_memory=a.max_memory)]
     result.info["petsc_options"] = PETSc.Options().getAll()
     result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)

@@ -11,11 +11,8 @@ from ..settings import DEFAULT, N_MAX, N_MAX_MDCHEB
 from ..version import __version__
 from .process import EXIT_CODES
 
-
 PETSC_PREFIXES = ("-eps_", "-st_", "-pc_", "-ksp_", "-mat_", "-log", "-options_", "-malloc", "-info", "-bv_", "-ds_",
                   "-rg_", "-fn_")
-
-
 DESCRIPTION = "Linear stability of rapid granular chute flows (Forterre & Pouliquen, JFM 2002) with PETSc/SLEPc"
 DEMO = {"e": 0.6, "phi": 0.05, "h": 12.8, "nubar": 0.13, "k": 0.2, "guess": (21.27, 0.0615)}
 
@@ -114,7 +111,7 @@ def _atlas_args(p):
 
 def _solver_args(p, nev: int):
     """The discretization and mode-finder settings shared by spectrum, dispersion and critical."""
-    from ..stability.spectrum import GRIDS
+    from ..stability.domain import GRIDS
     g = p.add_argument_group("stability problem and discretization")
     _option(g, "--nev", type=int, default=nev, help=f"rightmost isolated modes wanted (default {nev})")
     _option(g, "--n", type=int, default=DEFAULT.n, help=f"first resolution, grid points (default {DEFAULT.n})")

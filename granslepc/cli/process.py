@@ -8,7 +8,6 @@ import signal
 import sys
 import time
 
-
 SECOND_SAY = 2.0   # s a rank other than 0 waits before it reports an internal error (rank 0 may report it first)
 
 

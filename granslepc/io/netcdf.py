@@ -35,8 +35,6 @@ def provenance(extra: dict | None = None) -> dict:
 
 
 SIGMA_UNITS = "sqrt(g/d)"
-
-
 SPECTRUM_TITLE, ATLAS_TITLE, SWEEP_TITLE, MODE_TITLE = ("granslepc spectrum", "granslepc atlas", "granslepc sweep",
                                                         "granslepc mode")
 

@@ -168,7 +168,7 @@ CURVE_FIELDS = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree",
 
 
 def _curves(data, coords, job, tasks, records):
-    """The [marginal] branches (critical.follow) over (margin, h_curve): h_curve holds the job's h and every
+    """The [marginal] branches (marginal_curve.follow) over (margin, h_curve): h_curve holds the job's h and every
     h a branch reached (its halved steps included); NaN where a branch did not reach an h."""
     reached = [r for t in tasks for r in (records.get(t.index) or {}).get("curve", []) if "lost" not in r]
     hs = np.array(sorted(set(job.marginal_h) | {s["h"] for s in job.marginal_starts} | {r["h"] for r in reached}))

@@ -23,7 +23,7 @@ check = true          # each margin's flow: is another mode (any k h in 0.2-8) u
 [solver]              # optional: spectrum.compute settings
 n = 400
 sigma_tol = 1e-8
-grid = "adapted"      # or "malik" (spectrum.GRIDS)
+grid = "adapted"      # or "malik" (domain.GRIDS)
 [mechanism]           # optional: the linearised equations only (section 6.1)
 gravity = 1.0
 dissipation = 1.0     # 0: the paper's gamma = 0
@@ -47,7 +47,7 @@ from .. import ranges
 from ..errors import InputError
 from ..physics.model import Material
 from ..settings import DEFAULT
-from ..stability import spectrum
+from ..stability import domain
 from ..studies import critical
 from ..studies.dispersion import Problem
 
@@ -273,7 +273,7 @@ def _solver(data):
     for key in ("method", "order", "grid"):
         _chosen("solver", key, solver[key])
     try:
-        spectrum.check_resolution(solver["method"], solver["n"], solver["order"])
+        domain.check_resolution(solver["method"], solver["n"], solver["order"])
     except ValueError as exc:
         raise JobError(f"[solver]: {exc}") from None
     for key in ("n", "sigma_tol", "n_max", "scout_n"):

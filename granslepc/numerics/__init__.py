@@ -1,1 +1,2 @@
-"""Grids, discretizations (finite differences, Chebyshev, multi-domain Chebyshev) and the eigensolvers; PETSc/SLEPc reached only through numerics.petsc."""
+"""Grids, discretizations (finite differences, Chebyshev, multi-domain Chebyshev) and the eigensolvers; PETSc/SLEPc
+reached only through numerics.petsc."""

@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from ..numerics import discretization, eigensolvers
-from . import spectrum
+from . import domain, spectrum
 from .problem import StabilityProblem
 
 
@@ -24,7 +24,7 @@ class TwoSided:
 
     sigma: complex            # right eigenvalue
     sigma_left: complex       # conj of the transposed problem's eigenvalue (equal to sigma within the solve)
-    x: np.ndarray             # right eigenvector (the scaled unknowns of spectrum.Setup)
+    x: np.ndarray             # right eigenvector (the scaled unknowns of domain.Setup)
     y: np.ndarray             # left eigenvector
     disc: discretization.Discretization
     A: object                 # scipy CSR, rows in equation order
@@ -39,10 +39,10 @@ class TwoSided:
 def two_sided(problem: StabilityProblem, sigma: complex, n: int, method: str = "fd", order: int = 8,
               z_max: float | None = None, z_h: float | None = None, scalar: str | None = None,
               direct_solver: str = "auto", comm=None, grid: str = spectrum.GRID) -> TwoSided:
-    """The eigenpair nearest sigma at resolution n on `grid` (spectrum.Setup) and its left eigenvector (every
+    """The eigenpair nearest sigma at resolution n on `grid` (domain.Setup) and its left eigenvector (every
     rank of comm, default PETSc's world, assembles all rows; the solves are distributed over comm)."""
-    spectrum.check_resolution(method, n, order)
-    setup = spectrum.Setup.of(problem, method, order, z_max, z_h, grid)
+    domain.check_resolution(method, n, order)
+    setup = domain.Setup.of(problem, method, order, z_max, z_h, grid)
     disc, A, B, col_scale = setup.matrices(n, permute=False)
     perm = discretization.row_order(abs(A) + abs(B), 5, 0, [0, disc.n - 1])
     Ap, Bp = A[perm], B[perm]

@@ -42,7 +42,7 @@ class Split:
 
 def term_matrices(problem: StabilityProblem, disc: discretization.Discretization, col_scale) -> dict:
     """{term: A_t} for governing.MECHANISMS: the interior rows of each term (boundary rows empty), in equation
-    row order, with the scaling of spectrum.Setup."""
+    row order, with the scaling of domain.Setup."""
     row_scale, _ = problem.scaling(disc.z)
     silent = [dataclasses.replace(r, Q=0 * r.Q, R=0 * r.R) for r in problem.boundary_rows()]
     coeffs = problem.mechanism_coefficients(disc.z)

@@ -33,23 +33,21 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import time
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .. import ranges
 from ..errors import InputError
-from ..numerics import discretization, eigensolvers, grid
+from ..numerics import discretization, eigensolvers
 from ..settings import GRID, N_MAX, N_MAX_MDCHEB, N_START, SCOUT_N, SIGMA_FLOOR, SIGMA_TOL
+from .domain import Setup, check_resolution
 from .problem import V, StabilityProblem
 
 GROWTH = 1.5              # resolution step, and n / n_coarse of the error estimate
 EIGENFUNCTION_MATCH = 0.99
 MOTION_FRACTION = 1e-6
 SCOUT_ORDER = 6
-SURFACE_LEVELS = (0.99, 0.9, 0.5, 1e-2, 1e-4)  # nu0 / max nu0 at the 'mdcheb' interfaces of the surface layer
-BULK_LENGTH = 4.0         # d: the longest 'mdcheb' subdomain below the surface layer
 SCOUT_EXTRA = 6           # candidates beyond 2 nev
 SCOUT_LEVELS = 3          # scout resolutions at most: scout_n GROWTH^j, raised while the reported modes change
 REPRODUCED = 0.1          # a scouted eigenvalue that n / GROWTH reproduces to this fraction of its distance to the
@@ -64,10 +62,6 @@ BAND_TOL = 1e-6           # |Im sigma| and distance to the segment (relative to 
 ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its error is not isolated from it
 LOCATED = 0.1             # ... where that error is below LOCATED |sigma| (else the mode is just spurious)
 OFFSET = 1e-4             # a refinement aims OFFSET |sigma| off the previous value (an LU at an eigenvalue is singular)
-GRIDS = ranges.CHOICES["grid"]
-ADAPTED_SHARE = 0.5       # share of the points that follow the base flow on the adapted grid
-ADAPTED_DILUTE = 1e-3     # nu0 / max nu0 below which the monitor no longer follows the density's fall
-ADAPTED_CLUSTERS = 16     # the clusters they form
 KINDS = ("physical", "unresolved", "spurious", "continuum")
 FIELD_NAMES = ("nu", "u", "v", "w", "T")
 MIRROR = np.array([1.0, 1.0, -1.0, 1.0, 1.0])  # y -> -y: (sigma, X) -> (conj sigma, MIRROR conj X) for kx = 0
@@ -100,100 +94,6 @@ class Spectrum:
     @property
     def physical(self) -> list[Mode]:
         return [m for m in self.modes if m.physical]
-
-
-def default_z_max(h: float, k: float) -> float:
-    """Far enough that e^{-k z} and the base flow have decayed: max(5 h, 15 / k)."""
-    return max(5.0 * h, 15.0 / k)
-
-
-def check_resolution(method: str, n: int, order: int) -> None:
-    if method not in discretization.METHODS:
-        raise InputError(f"method must be one of {discretization.METHODS}, got {method!r}")
-    minimum = 16 if method in ("cheb", "mdcheb") else max(40, order + 3)
-    if not isinstance(n, (int, np.integer)) or n < minimum:
-        raise InputError(f"n must be an integer >= {minimum} for method {method!r}, got {n!r}")
-
-
-def flow_variation(flow, z) -> np.ndarray:
-    """Where the base flow needs points: the cumulative variation from the plane to the heights z of
-    log(nu0 + ADAPTED_DILUTE max nu0), log T0 and u0' / max |u0'| (the integral of the inverse lengths of the
-    profiles; exact between samples where the profiles are monotone, however sharp; the density counts where
-    there is mass, not where it decays exponentially in the far field)."""
-    p = flow.profiles(z)
-    parts = (np.log(p["nu0"] + ADAPTED_DILUTE * flow.nu_max), np.log(p["T0"]),
-             p["du0"] / max(float(np.max(np.abs(p["du0"]))), 1e-300))
-    return np.concatenate([[0.0], np.cumsum(sum(np.abs(np.diff(q)) for q in parts))])
-
-
-def adapted_map(flow, z_max: float, z_h: float) -> grid.AdaptedMap:
-    """The map of `flow` on [0, z_max]: ADAPTED_SHARE of the points in ADAPTED_CLUSTERS clusters along
-    flow_variation, the rest at the Malik map's density (z_h). The variation is sampled twice: on uniform and
-    Malik points, then also on the first map's points (they resolve the layers that it found)."""
-    s = np.linspace(-1.0, 1.0, 4001)
-    z = np.union1d(z_max * (s + 1) / 2, grid.MalikMap(z_max, z_h)(s)[0])
-    for _ in range(2):
-        mapping = grid.AdaptedMap.of(z_max, z_h, z, flow_variation(flow, z), ADAPTED_SHARE, ADAPTED_CLUSTERS)
-        z = np.union1d(z, mapping(s)[0])
-    return mapping
-
-
-@dataclasses.dataclass(frozen=True)
-class Setup:
-    """What fixes a discretized problem apart from n."""
-
-    problem: StabilityProblem
-    method: str
-    order: int
-    z_max: float
-    z_h: float
-    grid: str = GRID
-    interfaces: tuple = ()  # 'mdcheb' only
-
-    @classmethod
-    def of(cls, problem: StabilityProblem, method: str, order: int, z_max: float | None, z_h: float | None,
-           grid: str = GRID):
-        """With the default domain: z_max = default_z_max(h, k), z_h = min(h, z_max / 4); for 'mdcheb' the
-        interfaces of surface_interfaces and z_h = min(h, a quarter of the last subdomain)."""
-        ranges.choice("grid", grid, GRIDS)
-        flow = problem.baseflow
-        z_max = z_max or default_z_max(flow.h, problem.k)
-        if method != "mdcheb":
-            return cls(problem, method, order, z_max, z_h or min(flow.h, z_max / 4), grid)
-        interfaces = surface_interfaces(flow, z_max)
-        top = z_max - (interfaces[-1] if interfaces else 0.0)
-        return cls(problem, method, order, z_max, z_h or min(flow.h, top / 4), grid, interfaces)
-
-    @functools.cached_property
-    def mapping(self):
-        """The map s -> z of every resolution: grid.MalikMap, or adapted_map of the base flow."""
-        if self.grid == "malik":
-            return grid.MalikMap(self.z_max, self.z_h)
-        return adapted_map(self.problem.baseflow, self.z_max, self.z_h)
-
-    def matrices(self, n: int, method: str | None = None, order: int | None = None, part=(0, 1),
-                 permute: bool = True):
-        """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition;
-        permute: see discretization.assemble."""
-        disc = discretization.discretize(method or self.method, n, self.z_max, self.z_h, order or self.order,
-                                         mapping=self.mapping, interfaces=self.interfaces)
-        lo, hi = (i // 5 for i in eigensolvers.node_partition(n, 5, part[1], part[0]))
-        row_scale, col_scale = self.problem.scaling(disc.z)
-        A, B = discretization.assemble(disc, self.problem.coefficients(disc.z[lo:hi]), self.problem.boundary_rows(),
-                                       row_scale[lo:hi], col_scale, nodes=(lo, hi), permute=permute)
-        return disc, A, B, col_scale
-
-
-def surface_interfaces(flow, z_max: float) -> tuple:
-    """The interfaces of 'mdcheb' (which gives each subdomain as many points): where nu0 falls to SURFACE_LEVELS
-    of its maximum above the maximum (the free surface, where the profiles bend), the base flow's far-field cut
-    (its derivatives are not continuous there), and below the surface layer, equal pieces of at most
-    BULK_LENGTH; those below z_max / 2."""
-    levels = [level for level in SURFACE_LEVELS if level * flow.nu_max > flow.state([flow.z_cut])[0][0]]
-    surface = sorted({*(flow.thickness(level)[0] for level in levels), flow.z_cut})
-    pieces = math.ceil(surface[0] / BULK_LENGTH)
-    points = [surface[0] * i / pieces for i in range(1, pieces)] + surface
-    return tuple(float(z) for z in points if 0 < z < z_max / 2)
 
 
 def distance_to_continuum(sigma: complex, curve) -> float:
@@ -459,54 +359,6 @@ def compute(problem: StabilityProblem, nev: int = 4, n: int = N_START, method: s
     if target is not None:
         info["target"] = [complex(target).real, complex(target).imag]
     return Spectrum(problem, fine.disc, modes, rejected, segment, info)
-
-
-@dataclasses.dataclass
-class Confirmation:
-    """A reported mode re-solved at a larger n: the eigenvalue found nearest it (None: none converged)."""
-
-    sigma: complex            # the reported mode
-    confirmed: complex | None
-    n: int
-    seconds: float            # the solve (the assembly at n not included)
-    memory: dict              # solver.solve_sparse's report: peak RSS per rank, MUMPS factors
-
-    @property
-    def difference(self) -> float:
-        return math.inf if self.confirmed is None else abs(self.confirmed - self.sigma)
-
-    def summary(self) -> dict:
-        found = self.confirmed
-        return {"re": self.sigma.real, "im": self.sigma.imag, "confirmed_re": None if found is None else found.real,
-                "confirmed_im": None if found is None else found.imag, "difference": self.difference, "n": self.n,
-                "seconds": self.seconds, "memory": self.memory}
-
-
-def confirm(result: Spectrum, n: int, comm=None, scalar: str | None = None, direct_solver: str = "auto",
-            max_memory: float | None = None) -> list[Confirmation]:
-    """Each physical mode of `result` re-solved at n: FD (of the result's order, 8 after 'cheb' or 'mdcheb') on
-    the result's domain and grid, one shift-and-invert aimed OFFSET off the mode, the matrices assembled by
-    rows on the ranks of comm and factorised by MUMPS there (PETSc's LU on one rank, direct_solver 'auto');
-    n within the memory check (ranges.memory, max_memory GiB)."""
-    info = result.info
-    order = info["order"] if info["method"] == "fd" else 8
-    ranges.number("n", n, ranges.RANGES["confirm_n"])
-    ranges.memory("n", "fd", n, n, order, max_memory)
-    setup = Setup.of(result.problem, "fd", order, info["z_max"], info["z_h"] if info["method"] == "fd" else None,
-                     info["grid"])
-    options = {"scalar": scalar, "comm": comm, "direct_solver": direct_solver}
-    part = (comm.getRank(), comm.getSize()) if comm is not None else (0, 1)
-    _, A, B, _ = setup.matrices(n, part=part)
-    out = []
-    for mode in result.physical:
-        start = time.perf_counter()
-        pairs = eigensolvers.solve_sparse(A, B, 5, target=offset([mode.sigma])[0], nev=1, **options)
-        seconds = time.perf_counter() - start
-        values = [complex(s.real, abs(s.imag)) if setup.problem.mirror_symmetric else complex(s)
-                  for s in pairs.values]
-        nearest = min(values, key=lambda s: abs(s - mode.sigma), default=None)
-        out.append(Confirmation(mode.sigma, nearest, n, seconds, pairs.info["memory"]))
-    return out
 
 
 def _reported(fine: _Level, coarse: _Level, segment, nev: int, tolerance) -> list:

@@ -371,9 +371,6 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
     return Critical(h, points, marginal, verdict, (lo, hi), skipped, jumps)
 
 
-                                       # the margin's k_c is polished with steps of CLIMB_STEP / 5
-
-
 class _Unrated(RuntimeError):
     """A flow of the root finder where no physical mode gives G."""
 

@@ -17,6 +17,20 @@ from .dispersion import Problem
 
 log = logging.getLogger(__name__)
 
+FOLLOW_STEP = 0.02                     # relative step in nubar of the secant's second point (no dG/dnubar known)
+FOLLOW_MAX_STEP = 0.15                 # largest relative secant step in nubar (a flat G sends the secant far)
+FOLLOW_FLOW_TOL = 1e-7                 # relative accuracy of each flow's (h, nubar) (nubar to ~1e-8 << NUBAR_TOL)
+FOLLOW_MAX_PREDICTION = 0.5            # largest change of log nubar predicted along the curve
+FOLLOW_ITERATIONS = 10
+FOLLOW_STALL = 4                       # flows at one h without a sign change of G before giving up, unless
+FOLLOW_PROGRESS = 0.3                  # ... |G| fell by this factor at the last step (a one-sided approach)
+FOLLOW_RETREATS = 3                    # steps towards the unstable side where the first flow has no maximum
+FOLLOW_SHIFTS = 12                     # climbing steps in log k before a maximum counts as lost
+FOLLOW_HALVINGS = 2                    # halvings of the steps in h towards one h of the list
+CLIMB_STEP = 0.05                      # step in log k of the follower's k-maximisations (dispersion.climb);
+                                       # the margin's k_c is polished with steps of CLIMB_STEP / 5
+OVERTAKEN = 1e-5   # max Re sigma over the check's k grid above which another mode is unstable at a margin
+
 
 def _climb(flow, start, problem, nev, solve, step=None):
     """(k, sigma, kind, modes) as _local, by dispersion.climb from start = (k, modes) in steps of `step` in
@@ -28,39 +42,6 @@ def _climb(flow, start, problem, nev, solve, step=None):
     if mode is None:
         return None
     return math.exp(found[0]), mode.sigma, mode.kind, found[1]
-
-
-FOLLOW_STEP = 0.02                     # relative step in nubar of the secant's second point (no dG/dnubar known)
-
-
-FOLLOW_MAX_STEP = 0.15                 # largest relative secant step in nubar (a flat G sends the secant far)
-
-
-FOLLOW_FLOW_TOL = 1e-7                 # relative accuracy of each flow's (h, nubar) (nubar to ~1e-8 << NUBAR_TOL)
-
-
-FOLLOW_MAX_PREDICTION = 0.5            # largest change of log nubar predicted along the curve
-
-
-FOLLOW_ITERATIONS = 10
-
-
-FOLLOW_STALL = 4                       # flows at one h without a sign change of G before giving up, unless
-
-
-FOLLOW_PROGRESS = 0.3                  # ... |G| fell by this factor at the last step (a one-sided approach)
-
-
-FOLLOW_RETREATS = 3                    # steps towards the unstable side where the first flow has no maximum
-
-
-FOLLOW_SHIFTS = 12                     # climbing steps in log k before a maximum counts as lost
-
-
-FOLLOW_HALVINGS = 2                    # halvings of the steps in h towards one h of the list
-
-
-CLIMB_STEP = 0.05                      # step in log k of the follower's k-maximisations (dispersion.climb);
 
 
 def follow(material: Material, start: dict, hs, problem: Problem = Problem(), nev: int = 2, check: bool = False,
@@ -118,9 +99,6 @@ def follow(material: Material, start: dict, hs, problem: Problem = Problem(), ne
             record["overtaken"] = _overtaken(best["flow"], problem, solve)
         records.append(record)
     return records
-
-
-OVERTAKEN = 1e-5   # max Re sigma over the check's k grid above which another mode is unstable at a margin
 
 
 def _overtaken(flow, problem, solve):

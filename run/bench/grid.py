@@ -11,7 +11,7 @@ import numpy as np
 from granslepc.flows import baseflow
 from granslepc.numerics import eigensolvers, threads
 from granslepc.physics.model import Material
-from granslepc.stability import spectrum
+from granslepc.stability import domain
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
@@ -33,15 +33,15 @@ def sigma(setup, n, target):
 def table(name):
     (theta, nu_wall), k, modes = FLOWS[name]
     p = StabilityProblem(baseflow.solve(Material(), theta, nu_wall), k, real=True)
-    setups = {g: spectrum.Setup.of(p, "fd", 8, None, None, g) for g in spectrum.GRIDS}
+    setups = {g: domain.Setup.of(p, "fd", 8, None, None, g) for g in domain.GRIDS}
     for target in modes:
         ref = sigma(setups["adapted"], N_REF, target)
         print(f"\n{name} (h {p.baseflow.h:.4g}, nubar {p.baseflow.nubar:.4g}, k {k}): mode {ref:.10f} "
-              f"(adapted, n {N_REF})\n     n  " + "  ".join(f"{g:>16s}" for g in spectrum.GRIDS), flush=True)
+              f"(adapted, n {N_REF})\n     n  " + "  ".join(f"{g:>16s}" for g in domain.GRIDS), flush=True)
         errors = {g: [abs(sigma(s, n, target) - ref) for n in NS] for g, s in setups.items()}
         for i, n in enumerate(NS):
             cells = []
-            for g in spectrum.GRIDS:
+            for g in domain.GRIDS:
                 e = errors[g]
                 order = np.log(e[i - 1] / e[i]) / np.log(n / NS[i - 1]) if i else np.nan
                 cells.append(f"{e[i]:8.1e} ({order:4.1f})")

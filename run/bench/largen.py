@@ -1,4 +1,4 @@
-"""Large-n confirmation benchmark (issue 21 item 5): the default mode finder, then spectrum.confirm of its
+"""Large-n confirmation benchmark (issue 21 item 5): the default mode finder, then confirmation.confirm of its
 physical modes at each n given, on the ranks of mpirun (MUMPS: on one rank too, for its INFOG(21/22)).
 
   largen.py [--h H --nubar NUBAR --k K] [--nev NEV] N [N ...]
@@ -14,7 +14,7 @@ from granslepc import ranges
 from granslepc.flows import inverse
 from granslepc.numerics import petsc, threads
 from granslepc.physics.model import Material
-from granslepc.stability import spectrum
+from granslepc.stability import confirmation, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
@@ -48,7 +48,7 @@ def main():
         "(largest rank) | max |sigma(n) - sigma(default)| |")
     say("|---|---|---|---|---|---|---|---|")
     for n in sorted(a.n):
-        found = spectrum.confirm(result, n, comm=COMM, direct_solver="mumps")
+        found = confirmation.confirm(result, n, comm=COMM, direct_solver="mumps")
         memory = found[-1].memory
         estimate = ranges.memory_needed("fd", n) / 2 ** 20 / SIZE
         say(f"| {n} | {SIZE} | {sum(c.seconds for c in found) / len(found):.2f} | {estimate:.0f} | "

@@ -13,7 +13,7 @@ import time
 from granslepc.flows import baseflow
 from granslepc.numerics import eigensolvers, petsc, threads
 from granslepc.physics.model import Material
-from granslepc.stability import spectrum
+from granslepc.stability import domain, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
@@ -37,7 +37,7 @@ def problem(name):
 
 def bench_solve(sizes):
     p = problem("B")
-    setup = spectrum.Setup.of(p, "fd", 8, None, None)
+    setup = domain.Setup.of(p, "fd", 8, None, None)
     for n in sizes:
         _, A, B, _ = setup.matrices(n)
         start = time.perf_counter()

@@ -25,7 +25,7 @@ from granslepc.flows import baseflow, inverse
 from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.numerics import threads
 from granslepc.physics.model import Material
-from granslepc.stability import spectrum
+from granslepc.stability import domain, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
@@ -48,9 +48,9 @@ BASE_FLOW_TYPOS = {"eq0:T0"}  # the only typo that changes the base flow
 
 def rightmost(flow, k, n, z_max_factor=1.0, farfield="exact", z_max=None):
     """{'dense': sigma and error of the rightmost resolved dense eigenvalue, 'fd': the leading physical FD
-    mode, or None}; z_max defaults to z_max_factor times spectrum.default_z_max."""
+    mode, or None}; z_max defaults to z_max_factor times domain.default_z_max."""
     problem = StabilityProblem(flow, k, farfield=farfield)
-    z_max = z_max or spectrum.default_z_max(flow.h, k) * z_max_factor
+    z_max = z_max or domain.default_z_max(flow.h, k) * z_max_factor
     modes = spectrum.dense(problem, "cheb", n=n, z_max=z_max)
     m = max((m for m in modes if m.error <= 0.1 * abs(m.sigma) + 1e-10), key=lambda m: m.sigma.real)
     out = {"dense": {"re": m.sigma.real, "im": m.sigma.imag, "error": m.error}, "fd": None}

@@ -28,6 +28,7 @@ from granslepc.io import netcdf
 from granslepc.numerics import threads
 from granslepc.physics.model import Material
 from granslepc.stability import spectrum
+from granslepc.stability.domain import default_z_max
 from granslepc.stability.problem import StabilityProblem
 
 threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
@@ -43,7 +44,7 @@ DOMAINS = {  # name: z_max(h, k)
     # larger than the characteristic thickness of the basic flow" (appendix B)
     "3 h": lambda h, k: 3.0 * h,
     "1.5 h": lambda h, k: 1.5 * h,    # just past the base flow's far-field cut (nu0 = 1e-9 nu0(0) at ~1.4 h)
-    "max(5 h, 15/k)": spectrum.default_z_max,   # the package's default
+    "max(5 h, 15/k)": default_z_max,   # the package's default
 }
 PAPER_SETUP, PAPER_N = ("paper", "3 h"), 50
 FARFIELDS = ("paper", "exact")

@@ -1,0 +1,117 @@
+"""The discretized domain of a stability problem (section 4.2): its height z_max, the map of the points (Malik's,
+eq 4.9, or adapted to the base flow's layers), the subdomains of 'mdcheb' at the free surface, and the matrices
+of one resolution (Setup)."""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+
+from .. import ranges
+from ..errors import InputError
+from ..numerics import discretization, eigensolvers, grid
+from ..settings import GRID
+from .problem import StabilityProblem
+
+SURFACE_LEVELS = (0.99, 0.9, 0.5, 1e-2, 1e-4)  # nu0 / max nu0 at the 'mdcheb' interfaces of the surface layer
+BULK_LENGTH = 4.0         # d: the longest 'mdcheb' subdomain below the surface layer
+GRIDS = ranges.CHOICES["grid"]
+ADAPTED_SHARE = 0.5       # share of the points that follow the base flow on the adapted grid
+ADAPTED_DILUTE = 1e-3     # nu0 / max nu0 below which the monitor no longer follows the density's fall
+ADAPTED_CLUSTERS = 16     # the clusters they form
+
+
+def default_z_max(h: float, k: float) -> float:
+    """Far enough that e^{-k z} and the base flow have decayed: max(5 h, 15 / k)."""
+    return max(5.0 * h, 15.0 / k)
+
+
+def check_resolution(method: str, n: int, order: int) -> None:
+    if method not in discretization.METHODS:
+        raise InputError(f"method must be one of {discretization.METHODS}, got {method!r}")
+    minimum = 16 if method in ("cheb", "mdcheb") else max(40, order + 3)
+    if not isinstance(n, (int, np.integer)) or n < minimum:
+        raise InputError(f"n must be an integer >= {minimum} for method {method!r}, got {n!r}")
+
+
+def flow_variation(flow, z) -> np.ndarray:
+    """Where the base flow needs points: the cumulative variation from the plane to the heights z of
+    log(nu0 + ADAPTED_DILUTE max nu0), log T0 and u0' / max |u0'| (the integral of the inverse lengths of the
+    profiles; exact between samples where the profiles are monotone, however sharp; the density counts where
+    there is mass, not where it decays exponentially in the far field)."""
+    p = flow.profiles(z)
+    parts = (np.log(p["nu0"] + ADAPTED_DILUTE * flow.nu_max), np.log(p["T0"]),
+             p["du0"] / max(float(np.max(np.abs(p["du0"]))), 1e-300))
+    return np.concatenate([[0.0], np.cumsum(sum(np.abs(np.diff(q)) for q in parts))])
+
+
+def adapted_map(flow, z_max: float, z_h: float) -> grid.AdaptedMap:
+    """The map of `flow` on [0, z_max]: ADAPTED_SHARE of the points in ADAPTED_CLUSTERS clusters along
+    flow_variation, the rest at the Malik map's density (z_h). The variation is sampled twice: on uniform and
+    Malik points, then also on the first map's points (they resolve the layers that it found)."""
+    s = np.linspace(-1.0, 1.0, 4001)
+    z = np.union1d(z_max * (s + 1) / 2, grid.MalikMap(z_max, z_h)(s)[0])
+    for _ in range(2):
+        mapping = grid.AdaptedMap.of(z_max, z_h, z, flow_variation(flow, z), ADAPTED_SHARE, ADAPTED_CLUSTERS)
+        z = np.union1d(z, mapping(s)[0])
+    return mapping
+
+
+@dataclasses.dataclass(frozen=True)
+class Setup:
+    """What fixes a discretized problem apart from n."""
+
+    problem: StabilityProblem
+    method: str
+    order: int
+    z_max: float
+    z_h: float
+    grid: str = GRID
+    interfaces: tuple = ()  # 'mdcheb' only
+
+    @classmethod
+    def of(cls, problem: StabilityProblem, method: str, order: int, z_max: float | None, z_h: float | None,
+           grid: str = GRID):
+        """With the default domain: z_max = default_z_max(h, k), z_h = min(h, z_max / 4); for 'mdcheb' the
+        interfaces of surface_interfaces and z_h = min(h, a quarter of the last subdomain)."""
+        ranges.choice("grid", grid, GRIDS)
+        flow = problem.baseflow
+        z_max = z_max or default_z_max(flow.h, problem.k)
+        if method != "mdcheb":
+            return cls(problem, method, order, z_max, z_h or min(flow.h, z_max / 4), grid)
+        interfaces = surface_interfaces(flow, z_max)
+        top = z_max - (interfaces[-1] if interfaces else 0.0)
+        return cls(problem, method, order, z_max, z_h or min(flow.h, top / 4), grid, interfaces)
+
+    @functools.cached_property
+    def mapping(self):
+        """The map s -> z of every resolution: grid.MalikMap, or adapted_map of the base flow."""
+        if self.grid == "malik":
+            return grid.MalikMap(self.z_max, self.z_h)
+        return adapted_map(self.problem.baseflow, self.z_max, self.z_h)
+
+    def matrices(self, n: int, method: str | None = None, order: int | None = None, part=(0, 1),
+                 permute: bool = True):
+        """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition;
+        permute: see discretization.assemble."""
+        disc = discretization.discretize(method or self.method, n, self.z_max, self.z_h, order or self.order,
+                                         mapping=self.mapping, interfaces=self.interfaces)
+        lo, hi = (i // 5 for i in eigensolvers.node_partition(n, 5, part[1], part[0]))
+        row_scale, col_scale = self.problem.scaling(disc.z)
+        A, B = discretization.assemble(disc, self.problem.coefficients(disc.z[lo:hi]), self.problem.boundary_rows(),
+                                       row_scale[lo:hi], col_scale, nodes=(lo, hi), permute=permute)
+        return disc, A, B, col_scale
+
+
+def surface_interfaces(flow, z_max: float) -> tuple:
+    """The interfaces of 'mdcheb' (which gives each subdomain as many points): where nu0 falls to SURFACE_LEVELS
+    of its maximum above the maximum (the free surface, where the profiles bend), the base flow's far-field cut
+    (its derivatives are not continuous there), and below the surface layer, equal pieces of at most
+    BULK_LENGTH; those below z_max / 2."""
+    levels = [level for level in SURFACE_LEVELS if level * flow.nu_max > flow.state([flow.z_cut])[0][0]]
+    surface = sorted({*(flow.thickness(level)[0] for level in levels), flow.z_cut})
+    pieces = math.ceil(surface[0] / BULK_LENGTH)
+    points = [surface[0] * i / pieces for i in range(1, pieces)] + surface
+    return tuple(float(z) for z in points if 0 < z < z_max / 2)
