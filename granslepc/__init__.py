@@ -28,7 +28,8 @@ def flow(theta: float | None = None, nu_wall: float | None = None, h: float | No
     from . import ranges
     from .flows.baseflow import solve
     from .errors import InputError
-    from .flows.inverse import slip_guess, solve as invert
+    from .flows.guesses import slip_guess
+    from .flows.inverse import solve as invert
     from .physics.model import Material
     by_angle, by_shape = (theta, nu_wall) != (None, None), (h, nubar) != (None, None)
     if by_angle == by_shape or None in ((theta, nu_wall) if by_angle else (h, nubar)):

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from granslepc.flows import atlas, baseflow, inverse
+from granslepc.flows import atlas, baseflow, guesses, inverse
 from granslepc.physics.model import Material
 
 NU_WALLS = (0.002, 0.55, 9)   # log-spaced wall densities: the top of the range is reached by dilute flows
@@ -143,10 +143,10 @@ def test_guess_table_is_shipped_for_the_paper_materials(monkeypatch, material):
     """The inverse map's guess table of the paper's materials comes with the package: nothing is computed."""
     def must_not_compute(m):
         raise AssertionError("the shipped guess table was not used")
-    monkeypatch.setattr(inverse, "_atlas_table", must_not_compute)
-    inverse.guess_table.cache_clear()
-    table = inverse.guess_table(material)
-    inverse.guess_table.cache_clear()
+    monkeypatch.setattr(guesses, "_atlas_table", must_not_compute)
+    guesses.guess_table.cache_clear()
+    table = guesses.guess_table(material)
+    guesses.guess_table.cache_clear()
     assert (table.status == 0).sum() > 50 and np.isfinite(table.table["h"][table.status == 0]).all()
 
 
@@ -160,12 +160,12 @@ def test_guess_table_of_another_material_is_cached(tmp_path, monkeypatch):
     def small_table(m):
         calls.append(m)
         a = atlas.compute(m, grid, roots=False)
-        return inverse.GuessTable(m, grid, a.status, {q: a.table[q] for q in inverse.GUESS_QUANTITIES})
-    monkeypatch.setattr(inverse, "_atlas_table", small_table)
+        return guesses.GuessTable(m, grid, a.status, {q: a.table[q] for q in guesses.GUESS_QUANTITIES})
+    monkeypatch.setattr(guesses, "_atlas_table", small_table)
     for _ in range(2):
-        inverse.guess_table.cache_clear()
-        table = inverse.guess_table(material)
-    inverse.guess_table.cache_clear()
+        guesses.guess_table.cache_clear()
+        table = guesses.guess_table(material)
+    guesses.guess_table.cache_clear()
     assert len(calls) == 1 and len(list(tmp_path.glob("guess-*.npz"))) == 1
     assert table.grid == grid and (table.status == 0).any()
 
@@ -176,7 +176,7 @@ def test_direct_flow_shot_from_the_table_slip_guess_is_the_same_flow(theta, nu_w
     """A direct flow shot from the guess table's slip velocity (what the CLI and granslepc.flow do) is the flow
     found from the bottom of the slip-velocity range, with fewer shots."""
     material = Material()
-    guess = inverse.slip_guess(material, theta, nu_wall)
+    guess = guesses.slip_guess(material, theta, nu_wall)
     assert guess is not None and guess == pytest.approx(baseflow.solve(material, theta, nu_wall).u_slip, rel=0.05)
     shots = []
     original = baseflow._shoot
@@ -198,7 +198,7 @@ def test_direct_flow_shot_from_the_table_slip_guess_is_the_same_flow(theta, nu_w
 
 def test_no_slip_guess_without_a_stored_table(monkeypatch):
     """A material without a shipped or cached table: no guess, and no table is computed for it."""
-    monkeypatch.setattr(inverse, "_atlas_table", lambda m: pytest.fail("a guess table was computed"))
+    monkeypatch.setattr(guesses, "_atlas_table", lambda m: pytest.fail("a guess table was computed"))
     monkeypatch.setenv("GRANSLEPC_CACHE_DIR", "/nonexistent-granslepc-cache")
-    assert inverse.slip_guess(Material(e=0.7), 20.0, 0.1) is None
-    assert inverse.slip_guess(Material(), 89.0, 0.1) is None   # outside the table
+    assert guesses.slip_guess(Material(e=0.7), 20.0, 0.1) is None
+    assert guesses.slip_guess(Material(), 89.0, 0.1) is None   # outside the table

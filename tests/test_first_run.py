@@ -14,7 +14,7 @@ import sympy as sp
 
 import granslepc
 from granslepc.errors import InputError
-from granslepc.flows import atlas, baseflow, inverse
+from granslepc.flows import atlas, baseflow, guesses, inverse
 from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.numerics import threads
 from granslepc.physics import codegen
@@ -39,13 +39,13 @@ def empty_cache(tmp_path, monkeypatch):
 
 
 def _clear():
-    inverse.guess_table.cache_clear()
-    inverse._read_table.cache_clear()
+    guesses.guess_table.cache_clear()
+    guesses._read_table.cache_clear()
     codegen.warn_once.cache_clear()
 
 
 def _no_build(monkeypatch):
-    monkeypatch.setattr(inverse, "_atlas_table", lambda m: pytest.fail(f"a guess table was built for {m}"))
+    monkeypatch.setattr(guesses, "_atlas_table", lambda m: pytest.fail(f"a guess table was built for {m}"))
 
 
 def _small_builder(monkeypatch):
@@ -55,8 +55,8 @@ def _small_builder(monkeypatch):
     def build(m):
         calls.append(m)
         a = atlas.compute(m, SMALL, roots=False, rtol=1e-6)
-        return inverse.GuessTable(m, SMALL, a.status, {q: a.table[q] for q in inverse.GUESS_QUANTITIES})
-    monkeypatch.setattr(inverse, "_atlas_table", build)
+        return guesses.GuessTable(m, SMALL, a.status, {q: a.table[q] for q in guesses.GUESS_QUANTITIES})
+    monkeypatch.setattr(guesses, "_atlas_table", build)
     return calls
 
 
@@ -69,9 +69,9 @@ def _warnings(caplog):
 @pytest.mark.parametrize("material", PAPER_MATERIALS)
 def test_shipped_table_found_with_an_empty_cache(empty_cache, monkeypatch, material):
     _no_build(monkeypatch)
-    table = inverse.guess_table(material)
-    assert os.path.dirname(inverse._table_files(material)[0]) == inverse.PACKAGE_TABLES
-    assert table.grid.shape[1] == inverse.GUESS_FINE[1] and (table.status == 0).sum() > 300
+    table = guesses.guess_table(material)
+    assert os.path.dirname(guesses._table_files(material)[0]) == guesses.PACKAGE_TABLES
+    assert table.grid.shape[1] == guesses.GUESS_FINE[1] and (table.status == 0).sum() > 300
     assert not empty_cache.exists()
 
 
@@ -85,13 +85,13 @@ def test_paper_point_b_inverted_from_the_shipped_table(empty_cache, monkeypatch)
 def test_table_name_is_the_definition_not_the_float_nodes(monkeypatch):
     """One ulp in a parameter or in the computed grid nodes (what differed between CPUs) is the same table; an
     int is its float; another material is another table."""
-    name = inverse._table_files(Material())[0]
-    assert inverse._table_files(Material(e=float(np.nextafter(0.6, 1.0))))[0] == name
-    assert inverse._table_files(Material(e=1))[0] == inverse._table_files(Material(e=1.0))[0]
-    monkeypatch.setattr(inverse, "GUESS_GRID", atlas.Grid(tuple(np.nextafter(inverse.GUESS_GRID.theta_deg, 90.0)),
-                                                          tuple(np.nextafter(inverse.GUESS_GRID.nu_wall, 1.0))))
-    assert inverse._table_files(Material())[0] == name
-    assert inverse._table_files(Material(e=0.7))[0] != name
+    name = guesses._table_files(Material())[0]
+    assert guesses._table_files(Material(e=float(np.nextafter(0.6, 1.0))))[0] == name
+    assert guesses._table_files(Material(e=1))[0] == guesses._table_files(Material(e=1.0))[0]
+    monkeypatch.setattr(guesses, "GUESS_GRID", atlas.Grid(tuple(np.nextafter(guesses.GUESS_GRID.theta_deg, 90.0)),
+                                                          tuple(np.nextafter(guesses.GUESS_GRID.nu_wall, 1.0))))
+    assert guesses._table_files(Material())[0] == name
+    assert guesses._table_files(Material(e=0.7))[0] != name
 
 
 @pytest.mark.parametrize("stale", ["version", "definition"])
@@ -100,30 +100,30 @@ def test_stale_cached_table_is_rebuilt(empty_cache, monkeypatch, caplog, stale):
     another material under this name) is reported, rebuilt and replaced."""
     material = Material(e=0.7)
     calls = _small_builder(monkeypatch)
-    path = inverse._table_files(material)[1]
-    written = inverse.guess_table(Material(e=0.75) if stale == "definition" else material)
+    path = guesses._table_files(material)[1]
+    written = guesses.guess_table(Material(e=0.75) if stale == "definition" else material)
     with pytest.MonkeyPatch.context() as mp:
         if stale == "version":
-            mp.setattr(inverse, "GUESS_TABLE_VERSION", inverse.GUESS_TABLE_VERSION - 1)
-        inverse.write_guess_table(written, path)
+            mp.setattr(guesses, "GUESS_TABLE_VERSION", guesses.GUESS_TABLE_VERSION - 1)
+        guesses.write_guess_table(written, path)
     _clear()
     calls.clear()
     with caplog.at_level(logging.WARNING, logger="granslepc"):
-        assert inverse.stored_table(material) is None
-        inverse.guess_table(material)
+        assert guesses.stored_table(material) is None
+        guesses.guess_table(material)
     assert calls == [material] and len(_warnings(caplog)) == 1 and path in _warnings(caplog)[0]
     _clear()
-    assert inverse.stored_table(material) is not None   # the rebuilt table replaced it
+    assert guesses.stored_table(material) is not None   # the rebuilt table replaced it
 
 
 # 3. progress of a new material's table ----------------------------------------------------------------------
 
 def test_new_table_built_with_an_estimate_and_progress(empty_cache, monkeypatch, caplog):
     coarse_grid = atlas.Grid.spaced((16.0, 20.0), 3, (0.05, 0.2), 2)
-    monkeypatch.setattr(inverse, "GUESS_GRID", coarse_grid)
-    monkeypatch.setattr(inverse, "GUESS_FINE", (1.0, 2))
+    monkeypatch.setattr(guesses, "GUESS_GRID", coarse_grid)
+    monkeypatch.setattr(guesses, "GUESS_FINE", (1.0, 2))
     with caplog.at_level(logging.INFO, logger="granslepc"):
-        table = inverse.guess_table(Material(e=0.7))
+        table = guesses.guess_table(Material(e=0.7))
     lines = [r.getMessage() for r in caplog.records]
     assert any("building the guess table" in m and "base flows" in m and " s on one core" in m for m in lines)
     coarse = [m.split(":")[1].split()[0] for m in lines if m.startswith("guess table, coarse atlas rows")]
@@ -140,7 +140,7 @@ def test_new_table_built_with_an_estimate_and_progress(empty_cache, monkeypatch,
 
 def test_flow_from_a_guess_needs_no_table(empty_cache, monkeypatch):
     _no_build(monkeypatch)
-    monkeypatch.setattr(inverse, "_locate", lambda *a: pytest.fail("the guess table was consulted"))
+    monkeypatch.setattr(guesses, "locate", lambda *a: pytest.fail("the guess table was consulted"))
     flow = granslepc.flow(h=12.8, nubar=0.13, guess=(21.2, 0.06))
     assert (flow.theta_deg, flow.nu_wall) == pytest.approx(POINT_B, rel=1e-7)
     assert abs(flow.h - 12.8) <= 1e-8 * 12.8 and abs(flow.nubar - 0.13) <= 1e-8 * 0.13
@@ -175,12 +175,12 @@ def test_thick_dense_flow_refused_without_shooting(empty_cache, monkeypatch):
 def test_flows_near_the_envelope_are_not_refused(theta, nu_wall):
     """Flows at the edges of the domain that the table's nodes miss (from finer atlases) pass the quick refusal."""
     flow = baseflow.solve(Material(), theta, nu_wall, rtol=1e-6)
-    inverse.check_envelope(inverse.stored_table(Material()), flow.h, flow.nubar)
+    inverse.check_envelope(guesses.stored_table(Material()), flow.h, flow.nubar)
 
 
 def test_denser_than_every_table_flow_refused():
     grid = atlas.Grid((20.0, 21.0), (0.1, 0.2))
-    table = inverse.GuessTable(Material(), grid, np.array([[0, 0], [0, 3]]),
+    table = guesses.GuessTable(Material(), grid, np.array([[0, 0], [0, 3]]),
                                {"h": np.array([[5.0, 6.0], [7.0, np.nan]]),
                                 "nubar": np.array([[0.2, 0.3], [0.25, np.nan]]), "u_slip": np.ones((2, 2))})
     inverse.check_envelope(table, 13.9, 0.3)
@@ -213,7 +213,7 @@ def test_cache_folder_that_is_a_file(tmp_path, monkeypatch, caplog, variable):
     with caplog.at_level(logging.WARNING, logger="granslepc"):
         assert _probe(derived)(4.0) == [3.0]
         assert _probe(derived)(9.0) == [4.0]
-        assert (inverse.guess_table(Material(e=0.7)).status == 0).any()
+        assert (guesses.guess_table(Material(e=0.7)).status == 0).any()
     _clear()
     warnings = _warnings(caplog)
     assert len(warnings) == 1 and str(blocker) in warnings[0] and "uncached" in warnings[0]
@@ -250,17 +250,17 @@ def test_damaged_generated_code_cache(empty_cache, caplog, fault):
 def test_damaged_guess_table_cache(empty_cache, monkeypatch, caplog, fault):
     material = Material(e=0.7)
     calls = _small_builder(monkeypatch)
-    first = inverse.guess_table(material)
-    path = empty_cache / os.path.basename(inverse._table_files(material)[1])
+    first = guesses.guess_table(material)
+    path = empty_cache / os.path.basename(guesses._table_files(material)[1])
     _damage(path, fault)
     _clear()
     with caplog.at_level(logging.WARNING, logger="granslepc"):
-        table = inverse.guess_table(material)
+        table = guesses.guess_table(material)
     warnings = _warnings(caplog)
     assert len(warnings) == 1 and str(path) in warnings[0] and len(calls) == 2
     np.testing.assert_array_equal(table.status, first.status)
     _clear()
-    assert (inverse.stored_table(material) is None) == (fault == "folder")   # replaced unless a folder
+    assert (guesses.stored_table(material) is None) == (fault == "folder")   # replaced unless a folder
 
 
 @pytest.mark.slow

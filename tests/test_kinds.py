@@ -13,6 +13,7 @@ from granslepc.flows import inverse
 from granslepc.jobs import runner
 from granslepc.physics.model import Material
 from granslepc.stability import spectrum
+from granslepc.stability import continuum
 from granslepc.stability.problem import StabilityProblem
 from granslepc.studies import critical, dispersion, marginal_curve
 
@@ -33,7 +34,7 @@ def test_a_small_absolute_error_near_zero_is_physical():
     segment = np.array([-4.0 + 0j, 0j])
     fine, coarse = _level([0.002, 0.003], 400), _level([0.002 + 5e-11, 0.003 + 2e-10], 267)
     for s, e in zip(coarse.sigma, (5e-11, 2e-10)):   # off the segment by far more than ISOLATION times the error
-        assert spectrum.distance_to_continuum(s, segment) > 1e3 * e
+        assert continuum.distance_to_continuum(s, segment) > 1e3 * e
     assert inspect.signature(spectrum.compute).parameters["sigma_floor"].default == spectrum.SIGMA_FLOOR == 0.01
     default = spectrum._classify(fine, coarse, segment, 1e-8, spectrum.SIGMA_FLOOR)
     relative = spectrum._classify(fine, coarse, segment, 1e-8, 0.0)
@@ -94,7 +95,7 @@ def test_an_image_of_the_continuum_walks_into_it(is_real):
     image = min(s.rejected + s.modes, key=lambda m: abs(m.sigma))
     assert abs(image.sigma) < 0.02 and image.kind == "continuum", image
     ns = [n for n, _ in image.evidence]
-    gaps = [spectrum.distance_to_continuum(v, s.continuum) for _, v in image.evidence]
+    gaps = [continuum.distance_to_continuum(v, s.continuum) for _, v in image.evidence]
     assert len(ns) == 3 and ns == sorted(ns) and ns[0] == image.n
     assert gaps[2] < gaps[1] < gaps[0] and gaps[2] <= spectrum.WALK * gaps[0], gaps
 

@@ -142,27 +142,28 @@ def test_a_two_rank_sweep_runs_under_rank_0s_lock(world, tmp_path, monkeypatch):
 
 @pytest.mark.mpi
 def test_a_new_material_s_guess_table_is_built_by_both_ranks_as_one_would_build_it(world, tmp_path, monkeypatch):
-    """inverse.share_table deals the atlases' rows over the ranks; rank 0 caches the table, which every rank's
+    """guesses.share_table deals the atlases' rows over the ranks; rank 0 caches the table, which every rank's
     guess_table then reads (not built again); it equals the table one rank builds alone."""
-    from granslepc.flows import atlas, inverse
+    from granslepc.flows import atlas
+    from granslepc.flows import guesses
     from granslepc.physics.model import Material
     comm = world.tompi4py()
     monkeypatch.setenv("GRANSLEPC_CACHE_DIR", comm.bcast(str(tmp_path / "cache"), root=0))
-    monkeypatch.setattr(inverse, "GUESS_GRID", atlas.Grid.spaced((16.0, 20.0), 3, (0.05, 0.2), 2))
-    monkeypatch.setattr(inverse, "GUESS_FINE", (1.0, 2))
+    monkeypatch.setattr(guesses, "GUESS_GRID", atlas.Grid.spaced((16.0, 20.0), 3, (0.05, 0.2), 2))
+    monkeypatch.setattr(guesses, "GUESS_FINE", (1.0, 2))
     built = []
-    original = inverse._atlas_table
-    monkeypatch.setattr(inverse, "_atlas_table", lambda material, comm=None: built.append(comm) or
+    original = guesses._atlas_table
+    monkeypatch.setattr(guesses, "_atlas_table", lambda material, comm=None: built.append(comm) or
                         original(material, comm))
     material = Material(e=0.7)
-    inverse.guess_table.cache_clear()
+    guesses.guess_table.cache_clear()
     try:
-        inverse.share_table(material, comm)
-        shared = inverse.guess_table(material)
+        guesses.share_table(material, comm)
+        shared = guesses.guess_table(material)
         assert len(built) == 1 and built[0] is comm
         alone = original(material)
         assert shared.grid == alone.grid and np.array_equal(shared.status, alone.status)
         for name, values in alone.table.items():
             assert np.array_equal(shared.table[name], values, equal_nan=True), name
     finally:
-        inverse.guess_table.cache_clear()
+        guesses.guess_table.cache_clear()

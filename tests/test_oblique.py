@@ -7,6 +7,7 @@ import json
 import pytest
 
 from granslepc.stability import domain, spectrum
+from granslepc.stability import continuum
 from granslepc.stability.problem import StabilityProblem
 
 from conftest import POINT_B, flow
@@ -55,7 +56,7 @@ def test_the_continuum_moves_off_the_real_axis(complex_build):
     assert curve.imag.max() == pytest.approx(-0.05 * base.u_slip, rel=1e-3)
     assert curve.imag.min() < -0.05 * base.u_slip * 1.3
     s = spectrum.compute(problem, nev=2, n=300, sigma_tol=1e-8)
-    assert all(spectrum.distance_to_continuum(m.sigma, curve) > 0.1 for m in s.modes)
+    assert all(continuum.distance_to_continuum(m.sigma, curve) > 0.1 for m in s.modes)
 
 
 @pytest.mark.slow

@@ -26,7 +26,7 @@ import sympy as sp
 from ..errors import InputError
 from ..numerics import discretization, eigensolvers
 from ..physics import codegen, governing as g, linearization as lin, model
-from ..stability import spectrum
+from ..stability import continuum, eigenfunctions, spectrum
 from ..stability.problem import WALL_REPLACES, BoundaryRow, StabilityProblem
 
 BASE_FIELDS = {"nu0": lin.NU, "u0": lin.U, "T0": lin.T}   # sampled fields: name -> state symbol
@@ -203,7 +203,7 @@ def sampled_coefficients(flow, k: float, z_max: float, N: int = 50, z_h: float |
 
 def eigenpairs(problem: SampledProblem, vectors: bool = False):
     """(sigma, X): finite eigenvalues of the collocated pencil (eq 4.10) by QZ, less the trivial ones
-    (|sigma| < TRIVIAL) and the far-field continuum (spectrum.in_continuum on
+    (|sigma| < TRIVIAL) and the far-field continuum (continuum.in_continuum on
     problem.problem.continuum_curve(z_max)), rightmost first; with `vectors`, X (5, nodes, count) holds
     the eigenfunctions (nu^, u^, v^, w^, T^) at the nodes (else None)."""
     disc = problem.disc
@@ -212,7 +212,7 @@ def eigenpairs(problem: SampledProblem, vectors: bool = False):
     pairs = eigensolvers.solve_dense(A, B, vectors=vectors)
     segment = problem.problem.continuum_curve(disc.grid.z_max)
     keep = [i for i, s in enumerate(pairs.values)
-            if abs(s) >= TRIVIAL and not spectrum.in_continuum(complex(s), segment)]
+            if abs(s) >= TRIVIAL and not continuum.in_continuum(complex(s), segment)]
     keep.sort(key=lambda i: -pairs.values[i].real)
     fields = None
     if vectors:
@@ -243,8 +243,8 @@ def persistence(sigma: complex, X: np.ndarray, z: np.ndarray, others, match: flo
         distance = np.abs(values[stationary] - sigma) / abs(sigma)
         drift = max(drift, float(distance.min()) if distance.size else np.inf)
         near = stationary[distance <= match]
-        correlation = min(correlation, max((float(spectrum._correlation(nodes, fields[:, :, j], z, X)) for j in near),
-                                           default=0.0))
+        best = max((float(eigenfunctions.correlation(nodes, fields[:, :, j], z, X)) for j in near), default=0.0)
+        correlation = min(correlation, best)
     return drift, correlation
 
 

@@ -34,16 +34,16 @@ def _material(a):
 
 def _baseflow(a, material):
     """The flow of --theta --nu-wall, or of --h --nubar by the inverse map (under MPI on rank 0, broadcast)."""
-    from ..flows import baseflow, inverse
+    from ..flows import baseflow, guesses, inverse
     from .. import parallel
     by_angle = a.theta is not None or a.nu_wall is not None
     by_shape = a.h is not None or a.nubar is not None
     if by_angle == by_shape or (by_angle and None in (a.theta, a.nu_wall)) or (by_shape and None in (a.h, a.nubar)):
         raise InputError("give either --theta and --nu-wall, or --h and --nubar")
     if by_angle:
-        return baseflow.solve(material, a.theta, a.nu_wall, u_guess=inverse.slip_guess(material, a.theta, a.nu_wall))
+        return baseflow.solve(material, a.theta, a.nu_wall, u_guess=guesses.slip_guess(material, a.theta, a.nu_wall))
     if a.guess is None:
-        inverse.share_table(material, parallel.world())   # a new material's table built by every rank together
+        guesses.share_table(material, parallel.world())   # a new material's table built by every rank together
     return parallel.on_root(lambda: inverse.solve(material, a.h, a.nubar, tol=a.tol, guess=a.guess), parallel.world())
 
 
@@ -258,15 +258,15 @@ def _oblique_map(a, flow, problem, ks, solve, PETSc) -> int:
 
 
 def cmd_critical(a, petsc_argv):
+    from ..flows import guesses
     from ..studies import critical
-    from ..flows import inverse
     from .. import parallel
     _check_solver_args(a)
     lo, hi = a.nubar_window
     PETSc, _ = petsc_env.import_petsc(a.scalar, petsc_argv)
     material = _material(a)
     problem, solve = _solve_options(a, PETSc)
-    inverse.share_table(material, parallel.world())
+    guesses.share_table(material, parallel.world())
     result = critical.along_thickness(material, a.h, problem, nev=a.nev, n_scan=a.n_scan, window=(lo, hi), **solve)
     if PETSc.COMM_WORLD.getRank() != 0:
         return 0

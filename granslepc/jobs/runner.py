@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import files, parallel
 from ..flows import inverse
+from ..flows import guesses
 from ..flows.baseflow import NoSteadyFlow
 from ..io import netcdf
 from ..studies import critical, dispersion, marginal_curve, oblique
@@ -284,7 +285,7 @@ def run(job: Job, output: str, comm=None, ranks_per_task: int = 1, resume: bool 
     with contextlib.ExitStack() as held:
         todo, this = parallel.on_root(start, comm)
         if any("h" in task.params for task in todo):   # the inverse map's guess table, built by all ranks together
-            inverse.share_table(job.material, comm)
+            guesses.share_table(job.material, comm)
         todo = sorted(todo, key=_expected_cost, reverse=True)
         log.info("%d task(s) of %d to run", len(todo), len(job.tasks))
         digest = job_hash(job)

@@ -35,18 +35,18 @@ import functools
 import math
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .. import ranges
 from ..errors import InputError
 from ..numerics import discretization, eigensolvers
 from ..settings import GRID, N_MAX, N_MAX_MDCHEB, N_START, SCOUT_N, SIGMA_FLOOR, SIGMA_TOL
+from .continuum import distance_to_continuum, in_continuum
 from .domain import Setup, check_resolution
-from .problem import V, StabilityProblem
+from .eigenfunctions import MIRROR, correlation, fields_of, moving, normalised
+from .problem import StabilityProblem
 
 GROWTH = 1.5              # resolution step, and n / n_coarse of the error estimate
 EIGENFUNCTION_MATCH = 0.99
-MOTION_FRACTION = 1e-6
 SCOUT_ORDER = 6
 SCOUT_EXTRA = 6           # candidates beyond 2 nev
 SCOUT_LEVELS = 3          # scout resolutions at most: scout_n GROWTH^j, raised while the reported modes change
@@ -58,13 +58,10 @@ CONVERGING = 0.5          # a mode whose error falls by less than this factor pe
 SPARE = 2                 # modes followed through the resolutions beyond nev (one may turn out spurious)
 SAME = 1e-7               # two refined eigenvalues closer than SAME |sigma| are one mode
 RESCOUT_SAME = 0.05       # a scout candidate closer than this (relative) to a near point is that point's mode
-BAND_TOL = 1e-6           # |Im sigma| and distance to the segment (relative to max(1, |sigma_c|)) of the continuum
-ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its error is not isolated from it
 LOCATED = 0.1             # ... where that error is below LOCATED |sigma| (else the mode is just spurious)
 OFFSET = 1e-4             # a refinement aims OFFSET |sigma| off the previous value (an LU at an eigenvalue is singular)
 KINDS = ("physical", "unresolved", "spurious", "continuum")
 FIELD_NAMES = ("nu", "u", "v", "w", "T")
-MIRROR = np.array([1.0, 1.0, -1.0, 1.0, 1.0])  # y -> -y: (sigma, X) -> (conj sigma, MIRROR conj X) for kx = 0
 
 
 @dataclasses.dataclass
@@ -94,23 +91,6 @@ class Spectrum:
     @property
     def physical(self) -> list[Mode]:
         return [m for m in self.modes if m.physical]
-
-
-def distance_to_continuum(sigma: complex, curve) -> float:
-    """Distance from sigma to the polyline `curve` (operator.StabilityProblem.continuum_curve)."""
-    a, b = np.asarray(curve[:-1]), np.asarray(curve[1:])
-    if a.size == 0:
-        return abs(sigma - curve[0])
-    d = b - a
-    t = np.clip(((sigma - a) * d.conj()).real / np.maximum(np.abs(d) ** 2, 1e-300), 0.0, 1.0)
-    return float(np.min(np.abs(sigma - (a + t * d))))
-
-
-def in_continuum(sigma: complex, curve, error: float = 0.0) -> bool:
-    """On the continuous spectrum (to BAND_TOL relative to max(1, its extent)), or nearer to it than
-    ISOLATION times the error of sigma."""
-    tol = BAND_TOL * max(1.0, float(np.max(np.abs(np.asarray(curve).real))))
-    return distance_to_continuum(sigma, curve) <= max(tol, ISOLATION * error)
 
 
 def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER,
@@ -156,34 +136,6 @@ def _known(sigma: complex, values, tol: float = SAME) -> bool:
     return any(abs(sigma - s) <= tol * max(abs(s), 1e-3) for s in values)
 
 
-def _moving(vector) -> bool:
-    """False for the exactly-zero eigenvalues of density perturbations where there is no mass (no motion)."""
-    y = np.abs(vector.reshape(-1, 5))
-    return bool(y[:, 1:].max() > MOTION_FRACTION * y.max())
-
-
-def fields_of(problem, vector, col_scale):
-    X = (vector.reshape(-1, 5) * col_scale).T.astype(complex)
-    if problem.real:
-        X[V] *= 1j  # v^ = i v~ in the real formulation
-    return _normalised(X)
-
-
-def _normalised(X):
-    """Divided by the velocity component of largest modulus."""
-    velocity = X[1:4]
-    i = np.unravel_index(np.argmax(np.abs(velocity)), velocity.shape)
-    return X / velocity[i]
-
-
-def _correlation(fine_z, fine, coarse_z, coarse):
-    """|<a, b>| / (|a| |b|) of two eigenfunctions on the coarse grid."""
-    a = np.concatenate([CubicSpline(fine_z, f.real)(coarse_z) + 1j * CubicSpline(fine_z, f.imag)(coarse_z)
-                        for f in fine])
-    b = coarse.ravel()
-    return abs(np.vdot(a, b)) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
-
-
 @dataclasses.dataclass
 class _Level:
     """The distinct eigenpairs (Im sigma >= 0) that one resolution's solves at its targets converged to."""
@@ -212,14 +164,14 @@ def _solve_level(setup: Setup, n: int, targets, per_target: int, options: dict) 
         for i in order:
             sigma, fields = complex(pairs.values[i]), fields_of(setup.problem, pairs.vectors[:, i], col_scale)
             if sigma.imag < 0 and setup.problem.mirror_symmetric:  # one of each conjugate pair: its image, Im > 0
-                sigma, fields = sigma.conjugate(), _normalised(MIRROR[:, None] * fields.conj())
+                sigma, fields = sigma.conjugate(), normalised(MIRROR[:, None] * fields.conj())
             level.by_target.setdefault(t, sigma)
             if _known(sigma, level.sigma):
                 continue
             level.sigma.append(sigma)
             level.fields.append(fields)
             level.residual.append(float(pairs.residuals[i]))
-            level.moving.append(_moving(pairs.vectors[:, i]))
+            level.moving.append(moving(pairs.vectors[:, i]))
     return level
 
 
@@ -235,7 +187,7 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0)
             continue
         j = int(np.argmin(np.abs(np.array(coarse.sigma) - sigma)))
         error = float(abs(coarse.sigma[j] - sigma))
-        if _correlation(fine.disc.z, fine.fields[i], coarse.disc.z, coarse.fields[j]) < EIGENFUNCTION_MATCH:
+        if correlation(fine.disc.z, fine.fields[i], coarse.disc.z, coarse.fields[j]) < EIGENFUNCTION_MATCH:
             out.append(("spurious", error))
         elif in_continuum(sigma, segment, error if error <= LOCATED * abs(sigma) else 0.0):
             # consistent and located, but not isolated from the segment within its error
@@ -486,6 +438,6 @@ def dense(problem: StabilityProblem, method: str = "cheb", n: int = 120, order: 
         disc, A, B, col_scale = setup.matrices(size)
         pairs = eigensolvers.solve_dense(A, B)
         levels.append(_Level(disc, list(pairs.values), [fields_of(problem, v, col_scale) for v in pairs.vectors.T],
-                             list(pairs.residuals), [_moving(v) for v in pairs.vectors.T], [pairs.info]))
+                             list(pairs.residuals), [moving(v) for v in pairs.vectors.T], [pairs.info]))
     modes = [_mode(levels[0], i, kind, n) for i, kind in enumerate(_classify(levels[0], levels[1], segment, match))]
     return sorted(modes, key=lambda m: -m.sigma.real)

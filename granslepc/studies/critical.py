@@ -26,6 +26,7 @@ from scipy.optimize import brentq
 
 from ..errors import InputError
 from ..flows import inverse
+from ..flows import guesses
 from ..flows.baseflow import BaseFlow, NoSteadyFlow
 from ..physics.model import Material
 from ..stability import spectrum
@@ -94,28 +95,14 @@ class Critical:
 
 def domain(material: Material, h: float, window=NUBAR_WINDOW) -> tuple:
     """(nubar_min, nubar_max) scanned at thickness h: from the thinnest flow of thickness h on the guess table
-    (interpolated linearly in log h between neighbouring flows of the table, or the table's own flows within a
-    factor DOMAIN_BAND of h) to the top of `window`. The table is too coarse to bound the dense side (thick
-    dense flows occupy a sliver of angle, docs/inverse-map.md): scanned flows beyond the true domain are
-    skipped when the inverse map finds none. NoSteadyFlow where the table has no flow near h."""
-    table = inverse.guess_table(material)
-    ok = table.status == 0
-    log_h, nubar = np.log(np.where(ok, table.table["h"], np.nan)), table.table["nubar"]
-    target = math.log(h)
-    found = []
-    for axis in (0, 1):
-        a, b = (np.swapaxes(x, 0, axis) for x in (log_h, nubar))
-        la, lb, na, nb = a[:-1], a[1:], b[:-1], b[1:]
-        cross = np.isfinite(la) & np.isfinite(lb) & ((la - target) * (lb - target) <= 0) & (la != lb)
-        w = (target - la[cross]) / (lb[cross] - la[cross])
-        found.append(na[cross] + w * (nb[cross] - na[cross]))
-    near = ok & (np.abs(log_h - target) <= math.log(DOMAIN_BAND))
-    values = np.concatenate(found + [nubar[near]])
-    if values.size == 0:
-        raise NoSteadyFlow(f"no steady flow of thickness h = {h} on the guess table of {material}")
-    lo = max(float(values.min()), window[0])
+    (guesses.thinnest, with the table's flows within a factor DOMAIN_BAND of h) to the top of `window`. The table
+    is too coarse to bound the dense side (thick dense flows occupy a sliver of angle, docs/inverse-map.md):
+    scanned flows beyond the true domain are skipped when the inverse map finds none. NoSteadyFlow where the
+    table has no flow near h."""
+    thinnest = guesses.thinnest(material, h, DOMAIN_BAND)
+    lo = max(thinnest, window[0])
     if lo >= window[1]:
-        raise NoSteadyFlow(f"the steady flows of thickness h = {h} (nubar from {values.min():.4g}) lie above the "
+        raise NoSteadyFlow(f"the steady flows of thickness h = {h} (nubar from {thinnest:.4g}) lie above the "
                            f"window nubar {window}")
     return lo, float(window[1])
 
