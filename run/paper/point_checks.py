@@ -8,12 +8,14 @@ import json
 import sys
 import time
 
-from granslepc import inverse, petsc_env, spectrum, threads
-from granslepc.model import Material
-from granslepc.operator import StabilityProblem
+from granslepc.flows import inverse
+from granslepc.numerics import petsc, threads
+from granslepc.physics.model import Material
+from granslepc.stability import spectrum
+from granslepc.stability.problem import StabilityProblem
 
-threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.threads)
-petsc_env.import_petsc("complex")
+threads.limit(1)   # one BLAS thread per process, as the CLI (granslepc.numerics.threads)
+petsc.import_petsc("complex")
 
 
 def modes(result):
