@@ -29,5 +29,4 @@ class Settings:
     grid: str = GRID
 
 
-
 DEFAULT = Settings()

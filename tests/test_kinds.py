@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from conftest import synthetic_line
+from granslepc import settings
 from granslepc.flows import inverse
 from granslepc.jobs import runner
 from granslepc.physics.model import Material
-from granslepc.stability import spectrum
-from granslepc.stability import continuum
+from granslepc.stability import continuum, spectrum
 from granslepc.stability.problem import StabilityProblem
 from granslepc.studies import critical, dispersion, marginal_curve
 
@@ -35,8 +35,8 @@ def test_a_small_absolute_error_near_zero_is_physical():
     fine, coarse = _level([0.002, 0.003], 400), _level([0.002 + 5e-11, 0.003 + 2e-10], 267)
     for s, e in zip(coarse.sigma, (5e-11, 2e-10)):   # off the segment by far more than ISOLATION times the error
         assert continuum.distance_to_continuum(s, segment) > 1e3 * e
-    assert inspect.signature(spectrum.compute).parameters["sigma_floor"].default == spectrum.SIGMA_FLOOR == 0.01
-    default = spectrum._classify(fine, coarse, segment, 1e-8, spectrum.SIGMA_FLOOR)
+    assert inspect.signature(spectrum.compute).parameters["sigma_floor"].default == settings.SIGMA_FLOOR == 0.01
+    default = spectrum._classify(fine, coarse, segment, 1e-8, settings.SIGMA_FLOOR)
     relative = spectrum._classify(fine, coarse, segment, 1e-8, 0.0)
     assert [k for k, _ in default] == ["physical", "unresolved"]
     assert [k for k, _ in relative] == ["unresolved", "unresolved"]
@@ -77,7 +77,7 @@ def test_both_real_unstable_modes_of_a_dense_flow_are_found_and_physical(is_real
     for value in (0.05513, 0.01499):
         m = min(s.modes, key=lambda m: abs(m.sigma - value))
         assert abs(m.sigma - value) < 1e-5 and abs(m.sigma.imag) < 1e-9, (value, m.sigma)
-        assert m.physical and m.error <= spectrum.SIGMA_TOL * max(abs(m.sigma), spectrum.SIGMA_FLOOR), m
+        assert m.physical and m.error <= settings.SIGMA_TOL * max(abs(m.sigma), settings.SIGMA_FLOOR), m
     assert [m.sigma.real > 0 for m in s.modes[:2]] == [True, True]
 
 

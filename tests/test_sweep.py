@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import POINT_B, assert_conventions, clean_env, flow, gone, mpirun, point_b_job
+from granslepc import settings
 from granslepc.cli import commands
 from granslepc.jobs import output, spec
 from granslepc.stability import spectrum
@@ -56,10 +57,10 @@ def test_bad_job_exits_2_and_writes_nothing(tmp_path, capsys):
 
 
 def test_the_solver_grid_of_a_job_reaches_the_solves_and_the_file(tmp_path):
-    """[solver] grid: the default spectrum.GRID, or the one named, in the settings every task's solves get and in
+    """[solver] grid: the default settings.GRID, or the one named, in the settings every task's solves get and in
     the sweep file's attributes."""
     import xarray as xr
-    assert spec.parse(JOB).solver["grid"] == spectrum.GRID == "adapted"
+    assert spec.parse(JOB).solver["grid"] == settings.GRID == "adapted"
     work = spec.parse(JOB + 'grid = "malik"\n')
     assert work.solver["grid"] == "malik"
     output.write_sweep(str(tmp_path / "out.h5"), work, {}, {})

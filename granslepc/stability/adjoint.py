@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 
 from ..numerics import discretization, eigensolvers
+from ..settings import DEFAULT
 from . import domain, spectrum
 from .problem import StabilityProblem
 
@@ -38,7 +39,7 @@ class TwoSided:
 
 def two_sided(problem: StabilityProblem, sigma: complex, n: int, method: str = "fd", order: int = 8,
               z_max: float | None = None, z_h: float | None = None, scalar: str | None = None,
-              direct_solver: str = "auto", comm=None, grid: str = spectrum.GRID) -> TwoSided:
+              direct_solver: str = "auto", comm=None, grid: str = DEFAULT.grid) -> TwoSided:
     """The eigenpair nearest sigma at resolution n on `grid` (domain.Setup) and its left eigenvector (every
     rank of comm, default PETSc's world, assembles all rows; the solves are distributed over comm)."""
     domain.check_resolution(method, n, order)

@@ -39,7 +39,7 @@ import numpy as np
 from .. import ranges
 from ..errors import InputError
 from ..numerics import discretization, eigensolvers
-from ..settings import GRID, N_MAX, N_MAX_MDCHEB, N_START, SCOUT_N, SIGMA_FLOOR, SIGMA_TOL
+from ..settings import DEFAULT, GRID, N_MAX, N_MAX_MDCHEB, SCOUT_N, SIGMA_FLOOR
 from .continuum import distance_to_continuum, in_continuum
 from .domain import Setup, check_resolution
 from .eigenfunctions import MIRROR, correlation, fields_of, moving, normalised
@@ -198,11 +198,12 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0)
     return out
 
 
-def compute(problem: StabilityProblem, nev: int = 4, n: int = N_START, method: str = "fd", order: int = 8,
-            z_max: float | None = None, z_h: float | None = None, sigma_tol: float = SIGMA_TOL,
-            sigma_floor: float = SIGMA_FLOOR, n_max: int | None = None, near=None, target: complex | None = None,
-            scalar: str | None = None, comm=None, direct_solver: str = "auto", scout_n: int = SCOUT_N,
-            rescout: bool = False, grid: str = GRID) -> Spectrum:
+def compute(problem: StabilityProblem, nev: int = 4, n: int = DEFAULT.n, method: str = DEFAULT.method,
+            order: int = DEFAULT.order, z_max: float | None = None, z_h: float | None = None,
+            sigma_tol: float = DEFAULT.sigma_tol, sigma_floor: float = SIGMA_FLOOR, n_max: int | None = DEFAULT.n_max,
+            near=None, target: complex | None = None, scalar: str | None = None, comm=None,
+            direct_solver: str = "auto", scout_n: int = DEFAULT.scout_n, rescout: bool = False,
+            grid: str = DEFAULT.grid) -> Spectrum:
     """The `nev` rightmost isolated modes (see the module docstring), whatever the sign of Re sigma.
 
     near: points to refine instead of the scout's candidates (continuation); rescout: with near, the scout's

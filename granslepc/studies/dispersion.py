@@ -20,6 +20,7 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import InputError
 from ..flows.baseflow import BaseFlow
+from ..settings import DEFAULT, N_MAX
 from ..stability import spectrum
 from ..stability.problem import StabilityProblem
 
@@ -224,7 +225,7 @@ def _rate(flow: BaseFlow, known: dict, problem: Problem, nev: int, min_kept, sol
     neighbouring flow) or of `evaluated` ({log k: modes} at this flow, which every evaluation joins), starting
     at the resolution they ended at (dense flows need n ~ 1000: no climb through the levels each time)."""
     evaluated = {}
-    first, n_max = solve.get("n", spectrum.N_START), solve.get("n_max") or spectrum.N_MAX
+    first, n_max = solve.get("n", DEFAULT.n), solve.get("n_max") or N_MAX
 
     def rate(log_k):
         if log_k not in evaluated:
