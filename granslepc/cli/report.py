@@ -7,14 +7,8 @@ from ..io import netcdf
 
 
 def report(flow, result, as_json):
-    eig = [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "physical": m.physical,
-            "residual": m.residual, "n": m.n} for m in result.modes]
-    summary = {"baseflow": flow.summary(), "eigenvalues": eig,
-               "rejected": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "n": m.n,
-                             "evidence": [[n, s.real, s.imag] for n, s in m.evidence]} for m in result.rejected],
-               **result.info}
     if as_json:
-        print(json.dumps(netcdf.finite(summary), default=str))
+        print(json.dumps(netcdf.finite({"baseflow": flow.summary(), **result.summary()}), default=str))
         return
     print_flow(flow)
     info = result.info

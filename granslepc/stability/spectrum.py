@@ -92,6 +92,14 @@ class Spectrum:
     def physical(self) -> list[Mode]:
         return [m for m in self.modes if m.physical]
 
+    def summary(self) -> dict:
+        """Plain values (JSON): every reported mode, every rejected eigenvalue with its evidence, the solver's info."""
+        return {"eigenvalues": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind,
+                                 "physical": m.physical, "residual": m.residual, "n": m.n} for m in self.modes],
+                "rejected": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "n": m.n,
+                              "evidence": [[n, s.real, s.imag] for n, s in m.evidence]} for m in self.rejected],
+                **self.info}
+
 
 def scout(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER,
           right_of: float = -math.inf, isolated: int = 0, cache: dict | None = None) -> list[complex]:
