@@ -28,10 +28,10 @@ import traceback
 import numpy as np
 
 from .. import files, parallel
-from ..flows import inverse
-from ..flows import guesses
+from ..flows import guesses, inverse
 from ..flows.baseflow import NoSteadyFlow
 from ..io import netcdf
+from ..numerics import petsc
 from ..studies import critical, dispersion, marginal_curve, oblique
 from ..version import __version__
 from .output import write_sweep
@@ -289,7 +289,7 @@ def run(job: Job, output: str, comm=None, ranks_per_task: int = 1, resume: bool 
         todo = sorted(todo, key=_expected_cost, reverse=True)
         log.info("%d task(s) of %d to run", len(todo), len(job.tasks))
         digest = job_hash(job)
-        parallel.dynamic(lambda task, group: execute(job, task, _petsc_comm(group)), todo, comm, ranks_per_task,
+        parallel.dynamic(lambda task, group: execute(job, task, petsc.communicator(group)), todo, comm, ranks_per_task,
                       on_done=lambda task, record: _write_record(output, task, record, digest, this), label="sweep")
         if comm is not None and comm.Get_rank() != 0:
             return None
@@ -321,10 +321,3 @@ def _expected_cost(task: Task) -> float:
     if task.kind == "follow":
         return 2.0 * len(task.params["h"]) * task.params["start"]["h"]
     return (100.0 if task.kind == "critical" else 1.0) * task.params.get("h", 10.0)
-
-
-def _petsc_comm(group):
-    if group is None:
-        return None
-    from petsc4py import PETSc
-    return PETSc.Comm(group)

@@ -152,6 +152,15 @@ def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
     return PETSc, SLEPc
 
 
+def communicator(group):
+    """PETSc's communicator over the mpi4py communicator `group` (None for None: PETSc's default), in the build
+    import_petsc loaded."""
+    if group is None:
+        return None
+    PETSc, _ = _LOADED.get("modules") or import_petsc()
+    return PETSc.Comm(group)
+
+
 def unused_options(PETSc) -> list[str]:
     """Options of PETSc's database that nothing has used so far (PetscOptionsLeftGet, as -options_left reports
     at exit), as '-name value' strings; [] where the C function cannot be reached."""
