@@ -408,7 +408,7 @@ def main(argv=None) -> int:
 
 def _unused_petsc_options() -> None:
     """Warn of PETSc options nothing used (a misspelt -eps_* option is otherwise ignored silently)."""
-    petsc = sys.modules.get("petsc4py.PETSc")
+    petsc = petsc_env.loaded()[0]
     unused = petsc_env.unused_options(petsc) if petsc is not None else []
     if unused:
         say(f"warning: PETSc options that nothing used (misspelt?): {' '.join(unused)}")
@@ -436,7 +436,7 @@ def _run(a, petsc_argv) -> int:
         say(f"error: {exc}")
         return 2
     except Exception as exc:
-        petsc = sys.modules.get("petsc4py.PETSc")
+        petsc = petsc_env.loaded()[0]
         if petsc is not None and isinstance(exc, petsc.Error):
             options = " ".join(petsc_argv) or "none"
             reason = str(exc).strip().splitlines()[-1].lstrip("[0123456789] ")

@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 
+from ..numerics.petsc import loaded
 from ..version import __version__
 
 
@@ -23,8 +24,7 @@ def provenance(extra: dict | None = None) -> dict:
     commit = git_commit()
     if commit:
         out["git_commit"] = commit
-    petsc = sys.modules.get("petsc4py.PETSc")
-    slepc = sys.modules.get("slepc4py.SLEPc")
+    petsc, slepc = loaded()
     if petsc is not None:
         out["petsc_version"] = ".".join(map(str, petsc.Sys.getVersion()))
         out["scalar_type"] = np.dtype(petsc.ScalarType).name

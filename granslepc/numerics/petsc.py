@@ -152,12 +152,17 @@ def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
     return PETSc, SLEPc
 
 
+def loaded() -> tuple:
+    """(PETSc, SLEPc) of the build import_petsc loaded in this process, or (None, None) before it did."""
+    return _LOADED.get("modules", (None, None))
+
+
 def communicator(group):
     """PETSc's communicator over the mpi4py communicator `group` (None for None: PETSc's default), in the build
     import_petsc loaded."""
     if group is None:
         return None
-    PETSc, _ = _LOADED.get("modules") or import_petsc()
+    PETSc = loaded()[0] or import_petsc()[0]
     return PETSc.Comm(group)
 
 
