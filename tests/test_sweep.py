@@ -90,6 +90,9 @@ def test_sweep_file_equals_the_dispersion_relation_and_opens_in_xarray(tmp_path,
                               problem=dispersion.Problem(real=is_real))
     np.testing.assert_allclose(ds.sigma.values[0, 1], want.sigma, rtol=1e-12)
     assert ds.k_max.values[0, 1] == pytest.approx(want.most_dangerous["k"], rel=1e-12)
+    md = want.most_dangerous   # its error, kind and edge flag too
+    assert ds.error_max.values[0, 1] == pytest.approx(md["error"], abs=1e-11)
+    assert spectrum.KINDS[ds.kind_max.values[0, 1]] == md["kind"] and ds.at_edge_max.values[0, 1] == md["at_edge"]
     grouped = tmp_path / "grouped.h5"   # one group of 2 ranks sharing each task's distributed solves
     run = subprocess.run(mpirun("-m", "granslepc", "sweep", str(path), "-o", str(grouped), "--ranks-per-task", "2"),
                          capture_output=True, text=True, env=clean_env())

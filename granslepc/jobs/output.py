@@ -51,7 +51,8 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
         best = {name: np.full(shape, np.nan) for name in ("kx_max", "k_max", "growth_max", "frequency_max",
                                                           "k_max_transverse", "growth_max_transverse",
-                                                          "frequency_max_transverse")}
+                                                          "frequency_max_transverse", "error_max")}
+        kind_max, edge_max = np.full(shape, -1, dtype=np.int8), np.full(shape, -1, dtype=np.int8)
         for t in flow_tasks:
             at = tuple(t.params["at"])
             r = records.get(t.index, {})
@@ -67,6 +68,9 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                 kind[at] = np.array(r["mode_kind"]).reshape(per_flow)
                 n[at] = np.array(r["n"]).reshape(per_flow)
                 md = r["most_dangerous"]
+                best["error_max"][at] = np.nan if md.get("error") is None else md["error"]
+                kind_max[at] = KINDS.index(md["kind"]) if md.get("kind") in KINDS else -1
+                edge_max[at] = int(bool(md["at_edge"])) if "at_edge" in md else -1
                 for key, name in (("kx", "kx_max"), ("k", "k_max"), ("re", "growth_max"), ("im", "frequency_max")):
                     best[name][at] = np.nan if md.get(key, 0.0) is None else md.get(key, 0.0)
                     if key != "kx" and md.get("transverse"):   # oblique jobs: the kx = 0 optimum beside it
@@ -92,6 +96,15 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                                                        "long_name": "max Re sigma over k (and kx)"})
         data["frequency_max"] = (dims, best["frequency_max"], {"units": SIGMA_UNITS,
                                                              "long_name": "Im sigma of the most dangerous mode"})
+        data["error_max"] = (dims, best["error_max"], {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)| "
+                                                                                    "of the most dangerous mode"})
+        data["kind_max"] = (dims, kind_max, {"long_name": "kind of the most dangerous mode (-1: none)",
+                                             "flag_values": np.arange(-1, len(KINDS), dtype=np.int8),
+                                             "flag_meanings": "none " + " ".join(KINDS)})
+        data["at_edge_max"] = (dims, edge_max, {"long_name": "the most dangerous mode at an end of the k range (1: the "
+                                                             "maximum may lie beyond it) or inside (0); -1: none",
+                                                "flag_values": np.array([-1, 0, 1], dtype=np.int8),
+                                                "flag_meanings": "none inside at_edge"})
         if job.kx is not None:
             for name, units, long_name in (("k_max", "1/d", "k of the most dangerous transverse mode"),
                                            ("growth_max", SIGMA_UNITS, "max Re sigma over k at kx = 0"),
