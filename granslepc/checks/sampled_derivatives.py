@@ -9,7 +9,7 @@ equations are kept with nu0', u0', u0'', T0', T0'' (whatever the derivation cont
 given derivatives of the sampled profiles by the collocation differentiation matrices
 (:func:`sampled_derivatives`) they are what a code built on sampled data would use.
 
-:class:`SampledProblem` has the interface of operator.StabilityProblem that discretization.assemble and
+:class:`SampledProblem` has the interface of problem.StabilityProblem that discretization.assemble and
 spectrum use (coefficients at the nodes, boundary_rows, scaling, real), so the collocated pencil is built by
 the package's own assembly; :func:`eigenpairs` solves it by QZ and drops the trivial, infinite and
 far-field continuum eigenvalues.

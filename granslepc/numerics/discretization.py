@@ -1,6 +1,6 @@
 """Collocation of a system of second-order ODEs  L X'' + M X' + (N_A + sigma N_B) X = 0  on a mapped grid,
 with some equation rows at the two ends replaced by boundary conditions  Q X' + R X = 0 (any objects with
-attributes end (0 or -1), equation (row index), Q and R (n_fields arrays), e.g. operator.BoundaryRow).
+attributes end (0 or -1), equation (row index), Q and R (n_fields arrays), e.g. problem.BoundaryRow).
 
 Physics-free: it knows fields, nodes, coefficient arrays and boundary rows, nothing of granular flows.
 Unknowns are interleaved node by node (index = n_fields * node + field) so that each MPI rank owns a

@@ -9,7 +9,7 @@ ISOLATION = 10.0          # a mode nearer the segment than ISOLATION times its e
 
 
 def distance_to_continuum(sigma: complex, curve) -> float:
-    """Distance from sigma to the polyline `curve` (operator.StabilityProblem.continuum_curve)."""
+    """Distance from sigma to the polyline `curve` (problem.StabilityProblem.continuum_curve)."""
     a, b = np.asarray(curve[:-1]), np.asarray(curve[1:])
     if a.size == 0:
         return abs(sigma - curve[0])

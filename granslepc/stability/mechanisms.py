@@ -1,7 +1,7 @@
 """The growth rate and frequency of a mode split by physical mechanism (docs/mechanisms.md).
 
 The discretized operator is a sum A = sum_t A_t + A_b: A_t holds the interior rows of one term t of
-governing.equation_terms (operator.StabilityProblem.mechanism_coefficients, from the same symbolic
+governing.equation_terms (problem.StabilityProblem.mechanism_coefficients, from the same symbolic
 linearisation as the operator), A_b the rows of the wall and far-field conditions. With the left and right
 eigenvectors y, x of the pencil (adjoint.two_sided), A x = sigma B x gives exactly
 

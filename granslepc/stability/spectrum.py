@@ -23,11 +23,10 @@ target at n_max), spurious (the two resolutions disagree), continuum (on the seg
 perturbation, or an image of the segment that walks into it as n grows: Mode.evidence holds the walk).
 For kx = 0 the spectrum is symmetric under complex conjugation (the mirror y -> -y): each conjugate pair is
 reported once, with Im sigma >= 0. For oblique modes (kx != 0) it is not, every eigenvalue is reported, and the
-continuous spectrum is the curve sigma_loc(z) - i kx u0(z) (operator.StabilityProblem.continuum_curve).
+continuous spectrum is the curve sigma_loc(z) - i kx u0(z) (problem.StabilityProblem.continuum_curve).
 
-:func:`dense` is the other entry point: every eigenvalue of a dense discretization at two resolutions.
-:func:`confirm` re-solves the physical modes of a result at one much larger n (FD, distributed over the ranks).
-"""
+:func:`dense` is the other entry point: every eigenvalue of a dense discretization at two resolutions
+(confirmation.confirm re-solves the physical modes of a result at one much larger n)."""
 from __future__ import annotations
 
 import dataclasses
@@ -85,7 +84,7 @@ class Spectrum:
     disc: discretization.Discretization
     modes: list[Mode]        # physical and unresolved modes at the final resolution, rightmost first
     rejected: list[Mode]     # spurious and continuum eigenvalues met on the way (no fields)
-    continuum: np.ndarray    # the continuous spectrum as a polyline (operator.StabilityProblem.continuum_curve)
+    continuum: np.ndarray    # the continuous spectrum as a polyline (problem.StabilityProblem.continuum_curve)
     info: dict
 
     @property
@@ -93,7 +92,7 @@ class Spectrum:
         return [m for m in self.modes if m.physical]
 
     def summary(self) -> dict:
-        """Plain values (JSON): every reported mode, every rejected eigenvalue with its evidence, the solver's info."""
+        """Plain values (JSON): the reported modes, the rejected eigenvalues with their evidence, the solver's info."""
         return {"eigenvalues": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind,
                                  "physical": m.physical, "residual": m.residual, "n": m.n} for m in self.modes],
                 "rejected": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "n": m.n,
@@ -209,9 +208,8 @@ def _classify(fine: _Level, coarse: _Level, segment, sigma_tol, sigma_floor=0.0)
 def compute(problem: StabilityProblem, nev: int = 4, n: int = DEFAULT.n, method: str = DEFAULT.method,
             order: int = DEFAULT.order, z_max: float | None = None, z_h: float | None = None,
             sigma_tol: float = DEFAULT.sigma_tol, sigma_floor: float = SIGMA_FLOOR, n_max: int | None = DEFAULT.n_max,
-            near=None, target: complex | None = None, scalar: str | None = None, comm=None,
-            direct_solver: str = "auto", scout_n: int = DEFAULT.scout_n, rescout: bool = False,
-            grid: str = DEFAULT.grid) -> Spectrum:
+            near=None, target: complex | None = None, scalar: str | None = None, comm=None, direct_solver: str = "auto",
+            scout_n: int = DEFAULT.scout_n, rescout: bool = False, grid: str = DEFAULT.grid) -> Spectrum:
     """The `nev` rightmost isolated modes (see the module docstring), whatever the sign of Re sigma.
 
     near: points to refine instead of the scout's candidates (continuation); rescout: with near, the scout's

@@ -36,7 +36,7 @@ EXCLUDED = 1e3          # what the optimisers minimise where no physical mode gi
 @dataclasses.dataclass(frozen=True)
 class Problem:
     """How the stability problem of a flow at a wavenumber is posed: far field, PETSc scalar type, mechanism
-    scales (operator.StabilityProblem)."""
+    scales (problem.StabilityProblem)."""
 
     farfield: str = "exact"
     real: bool = True
