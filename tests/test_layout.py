@@ -74,3 +74,9 @@ def test_no_circles():
     reach = {name: reachable(name) for name in graph}
     circles = sorted(name for name in graph if name in reach[name] and not name.endswith("__init__"))
     assert circles == []
+
+
+def test_no_module_holds_more_than_450_lines():
+    """A module over 450 lines holds two concepts (the house issue): split it."""
+    long = {name: n for name, path in MODULES.items() if (n := len(open(path).read().splitlines())) > 450}
+    assert long == {}
