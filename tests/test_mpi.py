@@ -52,6 +52,7 @@ def test_confirmation_two_ranks_equal_serial(petsc, world, point_b):
     from granslepc import ranges
     assert par.memory["mumps_factor_mib_total"] < ranges.memory_needed("fd", 4000) / 2 ** 20
 
+
 @pytest.mark.mpi
 def test_oblique_modes_two_ranks_equal_serial(petsc, world, is_real):
     if is_real:

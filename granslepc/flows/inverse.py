@@ -21,6 +21,7 @@ from .guesses import GuessTable, guess_table, locate, refined_guess
 
 log = logging.getLogger(__name__)
 
+
 def check_target(h: float, nubar: float, material: Material) -> None:
     if not (isinstance(h, (int, float)) and 1.0 <= h < baseflow.Z_LIMIT):
         raise InputError(f"h must be in [1, {baseflow.Z_LIMIT:g}) grain diameters, got {h!r}")

@@ -135,6 +135,7 @@ class AdaptedMap:
         dz = 1 / (2 * rho)
         return z, dz, -dz**2 * drho / rho
 
+
 def chain_rule(D1s, D2s, dz, d2z):
     """d/dz and d2/dz2 from d/ds and d2/ds2 on the mapped grid (works for sparse and dense matrices)."""
     import scipy.sparse as sps
