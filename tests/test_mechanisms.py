@@ -1,4 +1,5 @@
-"""Adjoint modes and the growth rate split by mechanism (granslepc.stability.adjoint, granslepc.stability.mechanisms)."""
+"""Adjoint modes and the growth rate split by mechanism (granslepc.stability.adjoint, granslepc.stability.mechanisms).
+"""
 import numpy as np
 import pytest
 

@@ -25,7 +25,6 @@ from .process import SIGNALS, configure_logging, fail, internal_error, say, sign
 from .report import print_flow, report
 
 
-
 def _material(a):
     from ..physics.model import Material
     return Material(e=a.e, phi=a.phi, e_w=a.e_w, nu_m=a.nu_m, g0=a.g0, bulk_viscosity=a.bulk_viscosity,
@@ -125,8 +124,7 @@ def _check_spectrum_args(a, petsc_argv):
 
 
 def run_spectrum(a, petsc_argv, material=None, flow=None):
-    from ..stability import spectrum
-    from ..stability import confirmation
+    from ..stability import confirmation, spectrum
     _check_spectrum_args(a, petsc_argv)
     PETSc, _ = petsc_env.import_petsc(_scalar_for(a), petsc_argv)
     material = material or _material(a)
@@ -135,8 +133,8 @@ def run_spectrum(a, petsc_argv, material=None, flow=None):
     result = spectrum.compute(problem.at(flow, a.k), nev=a.nev, z_max=a.z_max, z_h=a.z_h, near=a.near,
                               target=a.target, **solve)
     if getattr(a, "confirm_n", None):
-        result.info["confirmation"] = [c.summary() for c in confirmation.confirm(result, a.confirm_n, comm=solve["comm"],
-                                                                            max_memory=a.max_memory)]
+        confirmed = confirmation.confirm(result, a.confirm_n, comm=solve["comm"], max_memory=a.max_memory)
+        result.info["confirmation"] = [c.summary() for c in confirmed]
     result.info["petsc_options"] = PETSc.Options().getAll()
     result.info["petsc_options_unused"] = petsc_env.unused_options(PETSc)
     rank = PETSc.COMM_WORLD.getRank()

@@ -1,8 +1,8 @@
 """Left (adjoint) eigenvectors of the discretized pencil: y^H A = sigma y^H B beside A x = sigma B x.
 
 The left eigenvector comes from the transposed problem A^H y = conj(sigma) B^H y, solved by the same
-shift-and-invert as the right one (solver.solve_sparse, or solver.solve_dense for Chebyshev). Both solves
-use the row order of discretization.row_order (the conjugate transpose of the reordered A keeps its non-zero
+shift-and-invert as the right one (eigensolvers.solve_sparse, or eigensolvers.solve_dense for Chebyshev). Both
+solves use the row order of discretization.row_order (the conjugate transpose of the reordered A keeps its non-zero
 diagonal); y is returned for the rows in equation order, so that y^H A' x for any matrix A' assembled with
 permute=False is the same bilinear form. For a simple eigenvalue y^H B x != 0, and left and right vectors of
 distinct eigenvalues are B-orthogonal: y_i^H B x_j = 0 (:func:`biorthogonality`).

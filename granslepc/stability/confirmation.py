@@ -20,7 +20,7 @@ class Confirmation:
     confirmed: complex | None
     n: int
     seconds: float            # the solve (the assembly at n not included)
-    memory: dict              # solver.solve_sparse's report: peak RSS per rank, MUMPS factors
+    memory: dict              # eigensolvers.solve_sparse's report: peak RSS per rank, MUMPS factors
 
     @property
     def difference(self) -> float:

@@ -1,6 +1,6 @@
 """The marginal curve of the (h, nubar) plane (the paper's figure 4; e 0.6, phi 0.05) by continuation
-(granslepc.studies.marginal_curve.follow): one critical search at H_START, then each of its margins followed up and down in
-h until the continuation is lost (where two margins meet, near the nose of the unstable region). Timed; the
+(granslepc.studies.marginal_curve.follow): one critical search at H_START, then each of its margins followed up
+and down in h until the continuation is lost (where two margins meet, near the nose of the unstable region). Timed; the
 records go to OUT.json.
 
 Usage: .venv/bin/python run/paper/marginal_curve.py OUT.json [H_START [NUBAR K_C ...]]
