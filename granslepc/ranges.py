@@ -19,7 +19,7 @@ from .errors import InputError
 from .files import TEMP_OVERHEAD
 from .settings import N_MAX
 
-PACKING = 0.7405  # model.NU_M_LIMIT (not imported: the validation layer loads no sympy)
+PACKING = 0.7405  # the densest packing of spheres, pi / sqrt(18) = 0.74048, rounded up: nu_m's bound (model too)
 # dest: (low, high, low included, high included, integer, description with units)
 RANGES = {
     "theta": (0.0, 90.0, False, False, False, "inclination in degrees"),

@@ -38,9 +38,3 @@ def test_invalid_material(kwargs, name):
     with pytest.raises(ValueError, match=name):
         Material(**kwargs)
 
-
-def test_the_validation_layer_bounds_nu_m_by_the_model_limit():
-    """validate.PACKING (kept free of the sympy import of model) is model.NU_M_LIMIT."""
-    from granslepc.physics import model
-    from granslepc import ranges
-    assert ranges.PACKING == model.NU_M_LIMIT

@@ -13,6 +13,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import InputError
+from ..ranges import PACKING
 
 FUNCTIONS = ("f0", "f1", "f2", "f3", "f5", "f6", "f7")
 RADIAL_DISTRIBUTIONS = ("lun-savage", "carnahan-starling")
@@ -22,7 +23,6 @@ PAPER_TYPOS = {
     "table2:gamma1": "linearised dissipation gamma_1 (Table 2: l0, m0, N51, N55) without the factor (1-e^2)",
     "eq1:nu": "linearised mass balance (N14) with the printed du0/dz w1 for dnu0/dz w1",
 }
-NU_M_LIMIT = 0.7405  # the densest packing of spheres, pi / sqrt(18) = 0.74048, rounded up
 MAX_ORDER = 3  # highest nu-derivative of the f_i the base flow and operator need
 
 
@@ -60,8 +60,8 @@ class Material:
                 raise InputError(f"{name} must be in (0, 1], got {value!r}")
         if not (isinstance(self.phi, (int, float)) and 0.0 < self.phi <= 1.0):
             raise InputError(f"phi (specularity coefficient) must be in (0, 1], got {self.phi!r}")
-        if not (isinstance(self.nu_m, (int, float)) and 0.0 < self.nu_m <= NU_M_LIMIT):
-            raise InputError(f"nu_m must be in (0, {NU_M_LIMIT}] (at most hexagonal packing), got {self.nu_m!r}")
+        if not (isinstance(self.nu_m, (int, float)) and 0.0 < self.nu_m <= PACKING):
+            raise InputError(f"nu_m must be in (0, {PACKING}] (at most hexagonal packing), got {self.nu_m!r}")
         if self.g0 not in RADIAL_DISTRIBUTIONS:
             raise InputError(f"g0 must be one of {RADIAL_DISTRIBUTIONS}, got {self.g0!r}")
         if self.bulk_viscosity not in BULK_VISCOSITIES:
