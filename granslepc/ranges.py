@@ -62,8 +62,8 @@ RANGES = {
     "max_memory": (0.01, 1e6, True, True, False, "memory limit in GiB"),
     "threads": (1, 1024, True, True, True, "BLAS threads per process"),
 }
-# dest: the valid values (discretization.METHODS, finite_difference.ORDERS, petsc_env.SCALARS: not imported,
-# the validation layer loads no scipy; the tests check they agree; spectrum.GRIDS is "grid")
+# dest: the valid values, the library's own (discretization.METHODS, finite_difference.ORDERS, petsc.SCALARS,
+# problem.FARFIELDS, domain.GRIDS read them here: the validation layer loads neither scipy nor PETSc)
 CHOICES = {"method": ("fd", "cheb", "mdcheb"), "order": (2, 4, 6, 8, 10), "farfield": ("exact", "paper"),
            "scalar": ("real", "complex"), "grid": ("malik", "adapted")}
 # dest of a pair: the range of each member, and whether MIN < MAX is required

@@ -21,15 +21,11 @@ from granslepc.cli import commands, parser, process
 from granslepc.errors import InputError
 from granslepc.flows.baseflow import NoSteadyFlow
 from granslepc.jobs import runner, spec as job
-from granslepc.numerics import discretization, finite_difference, petsc
 
 FLOWS = "[flows]\nh = [10.0]\nnubar = [0.1]\n[modes]\nk = [0.2]\n"
 
 
-def test_choice_tables_are_the_library_s_and_the_command_line_s():
-    assert ranges.CHOICES["method"] == discretization.METHODS
-    assert ranges.CHOICES["order"] == finite_difference.ORDERS
-    assert ranges.CHOICES["scalar"] == petsc.SCALARS
+def test_the_command_line_offers_the_library_s_choices():
     sub = next(a for a in parser.build_parser()._actions if a.dest == "command").choices["spectrum"]
     for dest in ("method", "order", "farfield", "grid"):
         assert next(a for a in sub._actions if a.dest == dest).choices == ranges.CHOICES[dest]

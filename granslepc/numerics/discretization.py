@@ -16,11 +16,12 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
+from .. import ranges
 from ..errors import InputError
 from . import chebyshev, finite_difference, multidomain
 from .grid import AdaptedMap, MalikMap, chain_rule
 
-METHODS = ("fd", "cheb", "mdcheb")
+METHODS = ranges.CHOICES["method"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

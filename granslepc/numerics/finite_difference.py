@@ -9,9 +9,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
+from .. import ranges
 from ..errors import InputError
 
-ORDERS = (2, 4, 6, 8, 10)
+ORDERS = ranges.CHOICES["order"]
 
 
 def fornberg_weights(offsets, derivative: int) -> np.ndarray:

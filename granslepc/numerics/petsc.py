@@ -14,10 +14,11 @@ import os
 import signal
 import sys
 
+from .. import ranges
 from ..errors import InputError
 
 MIN_VERSION = (3, 18)
-SCALARS = ("real", "complex")
+SCALARS = ranges.CHOICES["scalar"]
 _CONFIG_ENV = "GRANSLEPC_PETSC_CONFIG"
 _INSTALL_HINT = (
     "install petsc4py and slepc4py >= 3.18: on Debian/Ubuntu run ./run/setup (or apt-get install "

@@ -20,12 +20,13 @@ import math
 import numpy as np
 import scipy.linalg
 
+from .. import ranges
 from ..errors import InputError
 from ..flows.baseflow import BaseFlow
 from ..physics import linearization as lin, model
 from ..physics.governing import MECHANISMS
 
-FARFIELDS = ("exact", "paper")
+FARFIELDS = ranges.CHOICES["farfield"]
 CONTINUUM_SAMPLES = 4000  # heights at which the continuous spectrum sigma_loc(z) is sampled
 NU, U, V, W, T = range(5)
 WALL_REPLACES = (NU, U, V, T)  # rows replaced by governing.WALL_CONDITIONS, in that order
