@@ -24,7 +24,7 @@ PACKING = 0.7405  # the densest packing of spheres, pi / sqrt(18) = 0.74048, rou
 RANGES = {
     "theta": (0.0, 90.0, False, False, False, "inclination in degrees"),
     "nu_wall": (0.0, PACKING, False, False, False, "density at the plane"),
-    "h": (1.0, 5000.0, True, False, False, "flow thickness in d"),
+    "h": (1.0, 5000.0, True, False, False, "flow thickness in d"),   # baseflow.Z_LIMIT, its integration bound
     "nubar": (0.0, PACKING, False, False, False, "mean density"),
     "tol": (1e-12, 1e-2, True, True, False, "relative tolerance of the inversion"),
     "e": (0.0, 1.0, False, True, False, "restitution coefficient"),

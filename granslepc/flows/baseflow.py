@@ -21,6 +21,7 @@ import sympy as sp
 from scipy.integrate import ode, solve_ivp
 from scipy.optimize import brentq
 
+from .. import ranges
 from ..errors import InputError
 from ..physics import codegen, linearization as lin, model
 from ..physics.model import Material
@@ -28,7 +29,7 @@ from ..physics.model import Material
 NU_CUT = 1e-9          # nu0 / nu0(0) where the far field starts
 RTOL, ATOL = 1e-11, 1e-14
 H_LEVEL = 0.01         # h is where nu0 falls to H_LEVEL times its maximum (paper section 3.2)
-Z_LIMIT = 5000.0       # a flow not decayed by then is "thickness diverging"
+Z_LIMIT = ranges.RANGES["h"][1]   # the bound of h: a flow not decayed by then is "thickness diverging"
 U_SLIP_RANGE = (1e-4, 1e5)
 
 
