@@ -12,7 +12,7 @@ from .errors import InputError
 N_START = 400             # default first resolution
 N_MAX = ranges.N_MAX      # default bound of the resolution (levels 400 ... 4557; ranges' memory estimate uses it)
 N_REACH = 16000           # ... which a default-bounded FD run passes, up to this, where every pending mode's error,
-                          # falling at its observed rate, reaches the target within stability.spectrum.REACH_LEVELS
+                          # falling at its observed rate, reaches the target within stability.refinement.REACH_LEVELS
 N_MAX_MDCHEB = 800        # ... for 'mdcheb' (dense: its LU costs n^3; it converges to ~1e-9 by n 300-500)
 SIGMA_TOL = 1e-8          # default target on |sigma(n) - sigma(n / GROWTH)| / max(|sigma|, SIGMA_FLOOR)
 SIGMA_FLOOR = 0.01        # below this |sigma| the target is absolute (sigma_tol SIGMA_FLOOR): e.g. a stationary

@@ -14,7 +14,7 @@ from granslepc.flows import inverse
 from granslepc.jobs import runner
 from granslepc.numerics import eigensolvers
 from granslepc.physics.model import Material
-from granslepc.stability import continuum, levels, spectrum
+from granslepc.stability import continuum, levels, refinement, spectrum
 from granslepc.stability.problem import StabilityProblem
 from granslepc.studies import critical, dispersion, marginal_curve
 
@@ -44,7 +44,7 @@ def test_a_small_absolute_error_near_zero_is_physical():
 
 
 def test_a_walk_into_the_segment_is_told_from_a_converging_mode(monkeypatch):
-    """_walks on synthetic refinements: an image whose distance to the segment falls at each step (0.0819,
+    """refinement.walks on synthetic refinements: an image whose distance to the segment falls at each step (0.0819,
     0.0053, 0.0013: the issue's sequence) walks, with its (n, sigma) as evidence; a converging mode (errors
     1e-7, 1e-9, towards the segment) and an image that moves away again do not."""
     sequences = {0.0819: [0.0053, 0.00125], 0.05513: [0.05513 - 1e-7, 0.05513 - 1e-7 - 1e-9],
@@ -58,9 +58,9 @@ def test_a_walk_into_the_segment_is_told_from_a_converging_mode(monkeypatch):
             found[t] = complex(sequences[start][steps[n]])
         return types.SimpleNamespace(by_target=found)
 
-    monkeypatch.setattr(spectrum, "solve_level", solve)
+    monkeypatch.setattr(refinement, "solve_level", solve)
     fine = _level(list(sequences), 400)
-    walks = spectrum._walks(None, fine, [0, 1, 2], np.array([-4.0 + 0j, 0j]), {})
+    walks = refinement.walks(None, fine, [0, 1, 2], np.array([-4.0 + 0j, 0j]), {})
     assert list(walks) == [0]
     assert [n for n, _ in walks[0]] == [400, 600, 900]
     assert [s.real for _, s in walks[0]] == pytest.approx([0.0819, 0.0053, 0.00125])
@@ -97,7 +97,7 @@ def test_an_image_of_the_continuum_walks_into_it(is_real):
     ns = [n for n, _ in image.evidence]
     gaps = [continuum.distance_to_continuum(v, s.continuum) for _, v in image.evidence]
     assert len(ns) == 3 and ns == sorted(ns) and ns[0] == image.n
-    assert gaps[2] < gaps[1] < gaps[0] and gaps[2] <= spectrum.WALK * gaps[0], gaps
+    assert gaps[2] < gaps[1] < gaps[0] and gaps[2] <= refinement.WALK * gaps[0], gaps
 
 
 @pytest.mark.slow
@@ -287,7 +287,7 @@ def test_a_scout_candidate_that_n_400_does_not_hold_is_looked_for_again():
 
 
 def test_the_default_bound_is_passed_only_where_the_errors_rate_predicts_the_target():
-    """spectrum._bound (issue 21 item 5): with the default n_max a pending mode whose error fell by its observed
+    """refinement.bound (issue 21 item 5): with the default n_max a pending mode whose error fell by its observed
     rate reaches past N_MAX (to Settings.reach) when two more steps at that rate meet its target (h 16, nubar 0.4,
     k 0.02, sigma_tol 1e-6: 7.6e-8 at n 4557 against a target 6.3e-8, physical at 6836); not when the rate is
     too slow, when one mode would not make it, or with an explicit n_max."""
@@ -297,10 +297,10 @@ def test_the_default_bound_is_passed_only_where_the_errors_rate_predicts_the_tar
     target = 1e-6 * abs(sigma)
     history = [[(sigma, 4 * target), (-0.0547 + 0.4769j, 1.0)]]
     fast = {0: ("unresolved", 1.2 * target), 1: ("unresolved", 0.1)}
-    assert spectrum._bound(tol, fine, [0], fast, history) == tol.reach == settings.N_REACH
-    assert spectrum._bound(tol, fine, [0, 1], fast, history) == tol.top        # the second would not make it
+    assert refinement.bound(tol, fine, [0], fast, history) == tol.reach == settings.N_REACH
+    assert refinement.bound(tol, fine, [0, 1], fast, history) == tol.top        # the second would not make it
     slow = {0: ("unresolved", 3 * target)}                                     # rate 1.33: stalled
-    assert spectrum._bound(tol, fine, [0], slow, history) == tol.top
+    assert refinement.bound(tol, fine, [0], slow, history) == tol.top
     explicit = settings.Settings(sigma_tol=1e-6, n_max=4557)
-    assert spectrum._bound(explicit, fine, [0], fast, history) == explicit.reach == 4557
-    assert spectrum._bound(tol, fine, [0], fast, []) == tol.top                 # no rate yet at the first level
+    assert refinement.bound(explicit, fine, [0], fast, history) == explicit.reach == 4557
+    assert refinement.bound(tol, fine, [0], fast, []) == tol.top                 # no rate yet at the first level

@@ -8,7 +8,7 @@ from conftest import POINT_B, PROPAGATING, STATIONARY, flow
 from granslepc.errors import InputError
 from granslepc.numerics import eigensolvers
 from granslepc.settings import Settings
-from granslepc.stability import confirmation, domain, spectrum
+from granslepc.stability import confirmation, domain, scout, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 THIN = (18.613039587195143, 0.21857469557225992)   # h 5, nubar 0.2 (inverse map from the guess 18.6, 0.21)
@@ -79,7 +79,7 @@ def test_the_scouts_eigenvalues_by_the_shifted_and_inverted_pencil_are_those_of_
     problem = StabilityProblem(flow(*POINT_B), 0.2, real=is_real)
     settings = Settings()
     setup = domain.Setup.of(problem, "fd", settings.order, settings.z_max, settings.z_h, settings.grid)
-    _, A, B, _ = setup.matrices(150, "fd", spectrum.SCOUT_ORDER)
+    _, A, B, _ = setup.matrices(150, "fd", scout.SCOUT_ORDER)
     A, B = A.toarray(), B.toarray()
     finite = [w[np.isfinite(w) & (np.abs(w) < eigensolvers.MAX_ABS)]
               for w in (eigensolvers.pencil_values(A, B), scipy.linalg.eigvals(A, B))]
