@@ -209,6 +209,18 @@ def test_no_numexpr_note_on_the_command_line_s_log():
     assert "NumExpr" not in err and "granslepc[0] INFO granslepc: ours" in err
 
 
+def test_a_reader_that_goes_away_ends_the_command_quietly_with_141():
+    """`granslepc spectrum ... | head`: PETSc's signal handler would take SIGPIPE for a crash (its banner, then
+    MPI_ABORT 59); Python's is kept, and the closed output ends the command silently with 128 + SIGPIPE."""
+    proc = subprocess.Popen([sys.executable, "-m", "granslepc", "spectrum", "--h", "10", "--nubar", "0.15", "--k",
+                             "0.25", "--nev", "1", "--n", "100", "--n-max", "100", "--sigma-tol", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=clean_env(), text=True)
+    proc.stdout.close()   # before anything is printed
+    err = proc.stderr.read()
+    assert proc.wait(timeout=120) == 128 + signal.SIGPIPE == 141 and process.EXIT_CODES[141]
+    assert "PETSC ERROR" not in err and "Traceback" not in err and "BrokenPipe" not in err, err
+
+
 FAIL = ("import sys; from mpi4py import MPI; from granslepc.cli import commands as cli; comm = MPI.COMM_WORLD; "
         "cli.COMMANDS['info'] = lambda a, p: 1 / 0 if comm.Get_rank() in {ranks} else comm.Barrier(); "
         "sys.exit(cli.main(['info']))")

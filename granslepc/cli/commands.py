@@ -21,7 +21,7 @@ from ..io import netcdf, results
 from ..numerics import petsc as petsc_env, threads
 from ..version import __version__
 from .parser import DEMO, build_parser, pop_option, split_petsc
-from .process import SIGNALS, configure_logging, fail, internal_error, say, signalled, world_rank
+from .process import SIGNALS, closed_output, configure_logging, fail, internal_error, say, signalled, world_rank
 from .report import print_critical, print_flow, print_onset, report
 
 
@@ -426,6 +426,8 @@ def _run(a, petsc_argv) -> int:
     except KeyboardInterrupt:
         say("interrupted")
         return 130
+    except BrokenPipeError:
+        return closed_output()
     except ModeNotFound as exc:
         say(f"error: {exc}")
         return 4

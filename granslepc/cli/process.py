@@ -3,6 +3,7 @@ aborted), exit codes, and failures reported once per job."""
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import sys
 import time
@@ -51,6 +52,7 @@ EXIT_CODES = {0: "done", 1: "internal error (one line; the traceback with --debu
               3: "no steady flow: (h, nubar) or (theta, nu_wall) outside the steady-flow domain (a physical answer)",
               4: "the solver did not converge what was asked (no physical mode)",
               5: "sweep: every task failed (the file records each task's message)",
+              141: "the reader of the output went away (`| head`: the rest is not printed)",
               129: "hung up (SIGHUP)", 130: "interrupted (Ctrl-C, SIGINT)", 131: "quit (SIGQUIT)",
               143: "terminated (SIGTERM)"}
 
@@ -91,6 +93,16 @@ def fail(message: str) -> int:
     if world_size() > 1:
         abort(1)
     return 1
+
+
+def closed_output() -> int:
+    """The reader of stdout went away (`granslepc spectrum | head`): stop quietly, as a pipe's writer does, with
+    128 + SIGPIPE; stdout goes to /dev/null first (the interpreter's last flush would fail again). Under MPI every
+    rank ends (the others would wait for this one)."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    if world_size() > 1:
+        abort(128 + signal.SIGPIPE)
+    return 128 + signal.SIGPIPE
 
 
 def internal_error(exc) -> int:

@@ -151,6 +151,7 @@ def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
     args = [program] + list(argv or [])
     signums = (signal.SIGINT, signal.SIGHUP, signal.SIGQUIT, signal.SIGTERM)
     python_handlers = {s: signal.getsignal(s) for s in signums}
+    pipe = signal.getsignal(signal.SIGPIPE)   # Python's SIG_IGN: a closed reader (`| head`) raises BrokenPipeError
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, signums)   # one arriving meanwhile waits for Python's handler
     try:
         petsc4py.init(args)
@@ -165,6 +166,8 @@ def import_petsc(scalar: str | None = None, argv: list[str] | None = None):
         for sig, handler in python_handlers.items():
             if callable(handler):
                 signal.signal(sig, handler)
+        if pipe is not None:   # PETSc's handler would take SIGPIPE for a crash and abort with its banner
+            signal.signal(signal.SIGPIPE, pipe)
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     version = PETSc.Sys.getVersion()
     if tuple(version[:2]) < MIN_VERSION or tuple(SLEPc.Sys.getVersion()[:2]) < MIN_VERSION:
