@@ -27,6 +27,18 @@ def world():
     return MPI.COMM_WORLD
 
 
+def node_share(comm=None) -> float:
+    """The fraction of the ranks of `comm` (mpi4py) that run on this machine, 1 serially: the share of a
+    distributed object (an LU's factors) that this machine's memory holds. Collective."""
+    if comm is None or comm.Get_size() == 1:
+        return 1.0
+    from mpi4py import MPI
+    local = comm.Split_type(MPI.COMM_TYPE_SHARED)
+    share = local.Get_size() / comm.Get_size()
+    local.Free()
+    return share
+
+
 def run(func, tasks: list, comm=None, label: str = "sweep", progress: bool = True) -> list:
     """[func(t) for t in tasks], the tasks dealt round-robin over the ranks of `comm` (mpi4py); an exception
     raised by a task on one rank is raised on every rank once each has done its tasks (none left waiting)."""

@@ -232,13 +232,16 @@ def channel_memory_needed(n_y: int, n_z: int, order: int = 8, method: str = "fd"
     return CHANNEL_FILL * 2.0 * unknowns * band * (8.0 if real else 16.0)
 
 
-def channel_memory(n_y: int, n_z: int, need: float, max_memory: float | None = None, hint: str = "") -> None:
-    """The channel's resolution (n_y, n_z), whose LU needs `need` bytes (channel_memory_needed), within
-    max_memory GiB (default MEMORY_FRACTION of the machine's memory)."""
+def channel_memory(n_y: int, n_z: int, need: float, max_memory: float | None = None, hint: str = "",
+                   share: float = 1.0) -> None:
+    """The channel's resolution (n_y, n_z), whose LU needs `need` bytes over all ranks (channel_memory_needed),
+    `share` of it on this machine's ranks (parallel.node_share), within max_memory GiB (default MEMORY_FRACTION of
+    the machine's memory)."""
     limit = memory_limit(max_memory)
-    if need > limit:
-        raise InputError(f"n_y {n_y} x n_z {n_z} needs about {need / 2 ** 30:.3g} GiB for the LU, more than the "
-                         f"limit of {limit / 2 ** 30:.3g} GiB{hint}")
+    if need * share > limit:
+        here = f", {share:.0%} of it on this machine's ranks" if share < 1 else ""
+        raise InputError(f"n_y {n_y} x n_z {n_z} needs about {need / 2 ** 30:.3g} GiB for the LU{here}, more than "
+                         f"the limit of {limit / 2 ** 30:.3g} GiB{hint}")
 
 
 def memory_limit(max_memory: float | None = None) -> float:

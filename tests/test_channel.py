@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from granslepc import ranges
+from granslepc import parallel, ranges
 from granslepc.errors import InputError
 from granslepc.numerics import eigensolvers, tensor_product
 from granslepc.physics import transverse
@@ -230,6 +230,16 @@ def test_solve_refuses_too_much_memory_before_assembling(monkeypatch):
     with pytest.raises(InputError, match=r"n_y 16 x n_z 200 needs about [0-9.]+ GiB for the LU, more than the "
                                          r"limit of 0.01 GiB"):
         channel.solve(problem, 16, 200, B_MODE, max_memory=0.01)
+
+
+def test_the_memory_limit_holds_this_machine_s_share_of_the_lu():
+    """Ranks spread over machines hold their share of the factors: the limit is met by that share (serially 1)."""
+    need = 3.0 * 2 ** 30
+    with pytest.raises(InputError, match=r"about 3 GiB for the LU, 50% of it on this machine's ranks, more than "
+                                         r"the limit of 1 GiB"):
+        ranges.channel_memory(16, 200, need, max_memory=1.0, share=0.5)
+    ranges.channel_memory(16, 200, need, max_memory=1.0, share=0.25)
+    assert parallel.node_share(None) == 1.0
 
 
 def test_memory_estimate_is_within_a_factor_2_of_mumps(point_b):

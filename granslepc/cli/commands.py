@@ -3,10 +3,9 @@ channel}.
 
 Exit codes (EXIT_CODES, also in --help): 0 done; 1 internal error; 2 bad input (nothing written); 3 no steady
 flow; 4 no physical mode converged (spectrum without --allow-partial, mode); 5 every task of a sweep failed;
-129 SIGHUP, 130 Ctrl-C (SIGINT), 131 SIGQUIT, 143 SIGTERM (under MPI a signal to any one rank ends every rank).
-
-PETSc/SLEPc options (-eps_*, -st_*, -pc_*, -ksp_*, -mat_*, -log_view, ...) anywhere on the line are passed
-to PETSc's options database.
+129 SIGHUP, 130 Ctrl-C (SIGINT), 131 SIGQUIT, 141 the output's reader went away, 143 SIGTERM (under MPI a signal
+to any one rank ends every rank). PETSc/SLEPc options (-eps_*, -st_*, -pc_*, -ksp_*, -mat_*, -log_view, ...)
+anywhere on the line are passed to PETSc's options database.
 """
 from __future__ import annotations
 

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from .. import ranges
+from .. import parallel, ranges
 from ..errors import InputError
 from ..flows.baseflow import BaseFlow
 from ..numerics import discretization, eigensolvers, petsc, tensor_product as tp
@@ -173,11 +173,14 @@ def solve(problem: ChannelProblem, n_y: int, n_z: int, near: complex, nev: int =
     """The nev eigenvalues nearest `near` at (n_y, n_z), each with its error |sigma - the nearest eigenvalue at
     (n_y, n_z) / COARSER|, kind 'physical' where that is within sigma_tol max(|sigma|, sigma_floor), else
     'unresolved', and eigenfunctions; infos: the two solves' reports (sizes, memory). An LU over max_memory GiB
-    (ranges.channel_memory) is refused before anything is assembled."""
+    (ranges.channel_memory: this machine's share of it, where the ranks span machines) is refused before
+    anything is assembled."""
     settings = settings or Settings(n=n_z)
     zsetup = setup(problem, settings)
     disc, trans = grids(problem, zsetup, n_y, n_z)
-    ranges.channel_memory(n_y, n_z, factor_memory(zsetup, n_y, n_z, near), max_memory, hint)
+    comm = comm or petsc.import_petsc()[0].COMM_WORLD
+    share = parallel.node_share(comm.tompi4py()) if comm.getSize() > 1 else 1.0
+    ranges.channel_memory(n_y, n_z, factor_memory(zsetup, n_y, n_z, near), max_memory, hint, share)
     coarse_res = (max(N_Y_MIN, round(n_y / COARSER)), max(16, round(n_z / COARSER)))
     fine, shapes, info = eigenpairs(problem, zsetup, n_y, n_z, near, nev, settings.direct_solver, comm)
     coarse, _, coarse_info = eigenpairs(problem, zsetup, *coarse_res, near, max(nev + 2, 2 * nev),
