@@ -108,6 +108,26 @@ def flag_attrs(names, missing: str | None = None) -> dict:
             "flag_meanings": " ".join(str(n).replace(" ", "_") for n in names)}
 
 
+def relation_attrs(kinds) -> dict:
+    """The attributes of a dispersion relation's variables, one declaration for the dispersion file and the sweep
+    file: sigma, error, kind (CF flags over `kinds`, -1: no mode) and n over (k, mode), and the most dangerous
+    mode's k_max, growth_max, frequency_max, error_max, kind_max and at_edge_max."""
+    sigma = {"units": SIGMA_UNITS}
+    kind_flags = flag_attrs(kinds, "none")
+    return {"sigma": {**sigma, "long_name": "eigenvalue: growth rate + i frequency"},
+            "error": {**sigma, "long_name": "|sigma(n) - sigma(n/1.5)|"},
+            "kind": {"long_name": "mode kind (-1: no mode)", **kind_flags},
+            "n": {"long_name": "grid points of the mode's final resolution", "units": "1"},
+            "k_max": {"units": "1/d", "long_name": "k of the most dangerous mode"},
+            "growth_max": {**sigma, "long_name": "max Re sigma over k (and kx)"},
+            "frequency_max": {**sigma, "long_name": "Im sigma of the most dangerous mode"},
+            "error_max": {**sigma, "long_name": "|sigma(n) - sigma(n/1.5)| of the most dangerous mode"},
+            "kind_max": {"long_name": "kind of the most dangerous mode (-1: none)", **kind_flags},
+            "at_edge_max": {"long_name": "the most dangerous mode at an end of the k range (1: the maximum may lie "
+                                         "beyond it) or inside (0); -1: none",
+                            **flag_attrs(("inside", "at_edge"), "none")}}
+
+
 def netcdf_image(ds) -> bytes:
     """The bytes of `ds` as a netCDF4-style HDF5 file, built in memory: the file is then written by plain
     Python (a full disk is an OSError naming the file, not a failure inside HDF5, which crashes at exit)."""

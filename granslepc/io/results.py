@@ -11,7 +11,8 @@ import numpy as np
 from ..errors import InputError
 from ..files import atomic_path, atomic_write
 from .netcdf import (ATLAS_TITLE, BASE_UNITS, CHANNEL_TITLE, CRITICAL_TITLE, DISPERSION_TITLE, MODE_TITLE, SIGMA_UNITS,
-                     SPECTRUM_TITLE, cf_variables, finite, flag_attrs, netcdf_image, provenance, set_attrs)
+                     SPECTRUM_TITLE, cf_variables, finite, flag_attrs, netcdf_image, provenance, relation_attrs,
+                     set_attrs)
 
 
 def open(path: str, group: str | None = None):  # noqa: A001 (granslepc.io.results.open, as the issue names it)
@@ -257,23 +258,12 @@ def dispersion_dataset(relation, flow, params: dict):
     provenance as attributes."""
     from ..stability.spectrum import KINDS
     from ..studies.dispersion import codes
-    best = relation.most_dangerous
-    flags = flag_attrs(KINDS, "none")
-    full, sigma_units = ("k", "mode"), {"units": SIGMA_UNITS}
-    data = {"sigma": (full, relation.sigma, {**sigma_units, "long_name": "eigenvalue: growth rate + i frequency"}),
-            "error": (full, relation.error, {**sigma_units, "long_name": "|sigma(n) - sigma(n/1.5)|"}),
-            "kind": (full, codes(relation.kind), {"long_name": "mode kind (-1: no mode)", **flags}),
-            "n": (full, relation.n, {"long_name": "grid points of the mode's final resolution", "units": "1"}),
-            "k_max": ((), best["k"], {"units": "1/d", "long_name": "k of the most dangerous mode"}),
-            "growth_max": ((), best["re"], {**sigma_units, "long_name": "max Re sigma over k"}),
-            "frequency_max": ((), best["im"], {**sigma_units, "long_name": "Im sigma of the most dangerous mode"}),
-            "error_max": ((), best["error"], {**sigma_units, "long_name": "|sigma(n) - sigma(n/1.5)| of the most "
-                                                                         "dangerous mode"}),
-            "kind_max": ((), codes(best["kind"]), {"long_name": "kind of the most dangerous mode (-1: none)",
-                                                   **flags}),
-            "at_edge_max": ((), np.int8(best["at_edge"]), {"long_name": "the most dangerous mode at an end of the k "
-                                                                        "range (1: the maximum may lie beyond it)",
-                                                           **flag_attrs(("inside", "at_edge"))})}
+    best, attrs, full = relation.most_dangerous, relation_attrs(KINDS), ("k", "mode")
+    values = {"sigma": (full, relation.sigma), "error": (full, relation.error), "kind": (full, codes(relation.kind)),
+              "n": (full, relation.n), "k_max": ((), best["k"]), "growth_max": ((), best["re"]),
+              "frequency_max": ((), best["im"]), "error_max": ((), best["error"]),
+              "kind_max": ((), codes(best["kind"])), "at_edge_max": ((), np.int8(best["at_edge"]))}
+    data = {name: (dims, value, attrs[name]) for name, (dims, value) in values.items()}
     coords = {"k": ("k", relation.k, {"units": "1/d", "long_name": "transverse wavenumber"}),
               "mode": ("mode", np.arange(relation.sigma.shape[1]), {"long_name": "mode index, rightmost first"})}
     return _dataset(data, coords, _attrs(DISPERSION_TITLE, {**dataclasses.asdict(flow.material), **flow.summary(),

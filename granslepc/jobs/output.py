@@ -9,7 +9,8 @@ import json
 import numpy as np
 
 from ..files import atomic_write
-from ..io.netcdf import SIGMA_UNITS, SWEEP_TITLE, cf_variables, flag_attrs, netcdf_image, provenance
+from ..io.netcdf import (SIGMA_UNITS, SWEEP_TITLE, cf_variables, flag_attrs, netcdf_image, provenance,
+                         relation_attrs)
 from ..studies.margin import MARGIN_KINDS
 from ..studies.onset import VERDICTS
 from .spec import STATUS
@@ -77,29 +78,19 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                     if key != "kx" and md.get("transverse"):   # oblique jobs: the kx = 0 optimum beside it
                         value = md["transverse"].get(key)
                         best[f"{name}_transverse"][at] = np.nan if value is None else value
-        full = dims + axes
-        data["sigma"] = (full, sigma, {"units": SIGMA_UNITS, "long_name": "eigenvalue: growth rate + i frequency"})
-        data["error"] = (full, error, {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)|"})
-        data["kind"] = (full, kind, {"long_name": "mode kind (-1: no mode)", **flag_attrs(KINDS, "none")})
-        data["n"] = (full, n, {"long_name": "grid points of the mode's final resolution", "units": "1"})
+        full, declared = dims + axes, relation_attrs(KINDS)
+        for name, values in (("sigma", sigma), ("error", error), ("kind", kind), ("n", n)):
+            data[name] = (full, values, declared[name])
         _status_variables(data, "", dims, shape, flow_tasks, records)
         units = {"theta_deg": "degree", "nu_wall_value": "1", "h_value": "d", "nubar_value": "1"}
         for name, values in flow_values.items():
             data[name] = (dims, values, {"units": units[name], "long_name": f"base flow {name.replace('_value', '')}"})
-        data["k_max"] = (dims, best["k_max"], {"units": "1/d", "long_name": "k of the most dangerous mode"})
         if job.kx is not None:
             data["kx_max"] = (dims, best["kx_max"], {"units": "1/d", "long_name": "kx of the most dangerous mode"})
-        data["growth_max"] = (dims, best["growth_max"], {"units": SIGMA_UNITS,
-                                                       "long_name": "max Re sigma over k (and kx)"})
-        data["frequency_max"] = (dims, best["frequency_max"], {"units": SIGMA_UNITS,
-                                                             "long_name": "Im sigma of the most dangerous mode"})
-        data["error_max"] = (dims, best["error_max"], {"units": SIGMA_UNITS, "long_name": "|sigma(n) - sigma(n/1.5)| "
-                                                                                    "of the most dangerous mode"})
-        data["kind_max"] = (dims, kind_max, {"long_name": "kind of the most dangerous mode (-1: none)",
-                                             **flag_attrs(KINDS, "none")})
-        data["at_edge_max"] = (dims, edge_max, {"long_name": "the most dangerous mode at an end of the k range (1: the "
-                                                             "maximum may lie beyond it) or inside (0); -1: none",
-                                                **flag_attrs(("inside", "at_edge"), "none")})
+        for name in ("k_max", "growth_max", "frequency_max", "error_max"):
+            data[name] = (dims, best[name], declared[name])
+        data["kind_max"] = (dims, kind_max, declared["kind_max"])
+        data["at_edge_max"] = (dims, edge_max, declared["at_edge_max"])
         if job.kx is not None:
             for name, units, long_name in (("k_max", "1/d", "k of the most dangerous transverse mode"),
                                            ("growth_max", SIGMA_UNITS, "max Re sigma over k at kx = 0"),
