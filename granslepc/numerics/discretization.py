@@ -47,16 +47,17 @@ class Discretization:
 
 
 def discretize(method: str, n: int, z_max: float, z_h: float, order: int = 8, mapping=None,
-               interfaces: tuple = ()) -> Discretization:
+               interfaces: tuple = (), weights: tuple = ()) -> Discretization:
     """Nodes and d/dz, d2/dz2 for 'fd' (sparse, given order), 'cheb' (dense Chebyshev collocation) or
-    'mdcheb' (Chebyshev collocation on the subdomains split at `interfaces`, see multidomain); mapping: the map
+    'mdcheb' (Chebyshev collocation on the subdomains split at `interfaces`, their shares of the points
+    `weights`, see multidomain); mapping: the map
     s -> z of fd and cheb (grid.MalikMap or grid.AdaptedMap on [0, z_max]; default MalikMap(z_max, z_h))."""
     if method not in METHODS:
         raise InputError(f"method must be one of {METHODS}, got {method!r}")
     if not isinstance(n, (int, np.integer)):
         raise InputError(f"n must be an integer, got {n!r}")
     if method == "mdcheb":
-        grid = multidomain.Subdomains(z_max, z_h, tuple(interfaces))
+        grid = multidomain.Subdomains(z_max, z_h, tuple(interfaces), tuple(weights))
         z, D1, D2, nodes, jumps = multidomain.derivative_matrices(n, grid)
         return Discretization(method, None, grid, z, D1, D2, nodes, jumps)
     grid = mapping or MalikMap(z_max, z_h)

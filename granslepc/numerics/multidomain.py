@@ -2,8 +2,10 @@
 
 Subdomains [0, z_1], [z_1, z_2], ..., [z_{m-1}, z_max] split at the caller's interfaces, each with its own
 Chebyshev-Gauss-Lobatto points (chebyshev.derivative_matrices) mapped affinely, the last one through Malik's
-algebraic map (grid.MalikMap, half of its points within z_h of its start) to reach z_max. Neighbouring
-subdomains share their interface node, so every field is continuous there by construction.
+algebraic map (grid.MalikMap, half of its points within z_h of its start) to reach z_max. The points are
+shared out in proportion to the caller's weights (equally without); :func:`degree` measures how many a sampled
+function needs on a subdomain (its Chebyshev coefficients). Neighbouring subdomains share their interface node,
+so every field is continuous there by construction.
 
 The differentiation matrices are block diagonal; at a shared node they hold the mean of the two one-sided rows
 (the equations kept there see a consistent derivative), and `jumps` holds the one-sided difference (right minus
@@ -18,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import scipy.fft
 import scipy.sparse as sps
 
 from ..errors import InputError
@@ -29,11 +32,13 @@ MIN_POINTS = 6  # Chebyshev points of one subdomain, its two ends included
 
 @dataclasses.dataclass(frozen=True)
 class Subdomains:
-    """[0, z_max] split at `interfaces` (increasing, inside (0, z_max)); z_h: the map of the last subdomain."""
+    """[0, z_max] split at `interfaces` (increasing, inside (0, z_max)); z_h: the map of the last subdomain;
+    weights: the subdomains' shares of the points (positive, one each; empty: equal shares)."""
 
     z_max: float
     z_h: float
     interfaces: tuple
+    weights: tuple = ()
 
     def __post_init__(self):
         edges = np.array(self.edges, dtype=float)
@@ -44,6 +49,11 @@ class Subdomains:
         if not 0 < self.z_h < top / 2:
             raise InputError(f"z_h must be in (0, {top / 2:.6g}) (half the last subdomain, {edges[-2]:.6g} to "
                              f"z_max = {self.z_max:.6g}), got {self.z_h!r}")
+        weights = np.asarray(self.weights, dtype=float)
+        if weights.size and not (weights.shape == (edges.size - 1,) and np.all(np.isfinite(weights))
+                                 and np.all(weights > 0)):
+            raise InputError(f"weights must be {edges.size - 1} positive numbers (one per subdomain) or none, "
+                             f"got {self.weights!r}")
 
     @property
     def edges(self) -> tuple:
@@ -53,13 +63,33 @@ class Subdomains:
         return MalikMap(self.z_max - self.edges[-2], self.z_h)
 
     def sizes(self, n: int) -> list[int]:
-        """Points of each subdomain (the shared interface nodes counted in both) for n nodes in all."""
+        """Points of each subdomain (the shared interface nodes counted in both) for n nodes in all: the n - 1
+        intervals in proportion to the weights (largest remainders), MIN_POINTS - 1 at least."""
         m = len(self.edges) - 1
         if not isinstance(n, (int, np.integer)) or n < m * (MIN_POINTS - 1) + 1:
             raise InputError(f"n must be an integer >= {m * (MIN_POINTS - 1) + 1} for {m} subdomains "
                              f"({MIN_POINTS} points each), got {n!r}")
-        base, extra = divmod(n - 1, m)
-        return [base + 1 + (p < extra) for p in range(m)]
+        spare = n - 1 - m * (MIN_POINTS - 1)
+        weights = np.asarray(self.weights or np.ones(m), dtype=float)
+        share = np.maximum(weights / weights.sum() * (n - 1) - (MIN_POINTS - 1), 0.0)
+        share *= spare / share.sum() if share.sum() else 0.0
+        extra = np.floor(share).astype(int)
+        extra[np.argsort(extra - share, kind="stable")[:spare - extra.sum()]] += 1
+        return [int(e) + MIN_POINTS for e in extra]
+
+    def nodes(self, size: int) -> list:
+        """The heights of `size` Chebyshev points on each subdomain (as derivative_matrices maps them)."""
+        s = -np.cos(np.pi * np.arange(size) / (size - 1))
+        return [self._mapped(p, s)[0] for p in range(len(self.edges) - 1)]
+
+    def _mapped(self, p: int, s):
+        """(z, dz/ds, d2z/ds2) of subdomain p at s in [-1, 1]: affine, the last through last_map."""
+        edges = self.edges
+        if p == len(edges) - 2:
+            z, dz, d2z = self.last_map()(s)
+            return z + edges[p], dz, d2z
+        half = 0.5 * (edges[p + 1] - edges[p])
+        return edges[p] + half * (1 + s), np.full(s.size, half), np.zeros(s.size)
 
 
 def derivative_matrices(n: int, grid: Subdomains):
@@ -71,12 +101,7 @@ def derivative_matrices(n: int, grid: Subdomains):
     blocks = []
     for p, size in enumerate(sizes):
         s, D1s, D2s = chebyshev.derivative_matrices(size)
-        if p == len(sizes) - 1:
-            z, dz, d2z = grid.last_map()(s)
-            z = z + edges[p]
-        else:
-            half = 0.5 * (edges[p + 1] - edges[p])
-            z, dz, d2z = edges[p] + half * (1 + s), np.full(size, half), np.zeros(size)
+        z, dz, d2z = grid._mapped(p, s)
         blocks.append((z, *chain_rule(D1s, D2s, dz, d2z)))
     starts = np.cumsum([0] + [size - 1 for size in sizes])  # first node of each subdomain
     nodes = starts[1:-1]
@@ -88,6 +113,15 @@ def derivative_matrices(n: int, grid: Subdomains):
         jumps[i, node:starts[i + 2] + 1] = blocks[i + 1][1][0]
         jumps[i, starts[i]:node + 1] -= blocks[i][1][-1]
     return z, D1, D2, nodes, sps.csr_matrix(jumps)
+
+
+def degree(values, tol: float) -> int:
+    """The degree that resolves `values` ((q, m) samples at the m increasing Chebyshev points of nodes(m)) to
+    tol: that of their last Chebyshev coefficient above tol (0 if none), by the DCT-I."""
+    values = np.atleast_2d(np.asarray(values, dtype=float))
+    coefficients = np.abs(scipy.fft.dct(values, type=1, axis=1)) / (values.shape[1] - 1)
+    above = np.flatnonzero(np.any(coefficients > tol, axis=0))
+    return int(above[-1]) if above.size else 0
 
 
 def _stacked(blocks, starts, n):

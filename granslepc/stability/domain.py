@@ -1,6 +1,6 @@
 """The discretized domain of a stability problem (section 4.2): its height z_max, the map of the points (Malik's,
-eq 4.9, or adapted to the base flow's layers), the subdomains of 'mdcheb' at the free surface, and the matrices
-of one resolution (Setup)."""
+eq 4.9, or adapted to the base flow's layers), the subdomains of 'mdcheb' at the free surface and their shares
+of the points, and the matrices of one resolution (Setup)."""
 from __future__ import annotations
 
 import dataclasses
@@ -10,12 +10,16 @@ import math
 import numpy as np
 
 from .. import ranges
-from ..numerics import discretization, eigensolvers, grid
+from ..numerics import discretization, eigensolvers, grid, multidomain
 from ..settings import GRID
 from .problem import StabilityProblem
 
 SURFACE_LEVELS = (0.99, 0.9, 0.5, 1e-2, 1e-4)  # nu0 / max nu0 at the 'mdcheb' interfaces of the surface layer
 BULK_LENGTH = 4.0         # d: the longest 'mdcheb' subdomain below the surface layer
+GRADING = 4.0             # below the surface layer each 'mdcheb' subdomain at most this times longer than the next
+PROFILE_POINTS = 257      # Chebyshev points per subdomain on which the profiles' degree is measured
+PROFILE_TOL = 1e-7        # ... to this (on flow_variation's O(1) quantities)
+PROFILE_FLOOR = 0.5       # the share every subdomain has besides that degree, in mean degrees
 GRIDS = ranges.CHOICES["grid"]
 ADAPTED_SHARE = 0.5       # share of the points that follow the base flow on the adapted grid
 ADAPTED_DILUTE = 1e-3     # nu0 / max nu0 below which the monitor no longer follows the density's fall
@@ -32,10 +36,14 @@ def flow_variation(flow, z) -> np.ndarray:
     log(nu0 + ADAPTED_DILUTE max nu0), log T0 and u0' / max |u0'| (the integral of the inverse lengths of the
     profiles; exact between samples where the profiles are monotone, however sharp; the density counts where
     there is mass, not where it decays exponentially in the far field)."""
+    return np.concatenate([[0.0], np.cumsum(sum(np.abs(np.diff(q)) for q in monitored(flow, z)))])
+
+
+def monitored(flow, z) -> np.ndarray:
+    """(3, z.size): log(nu0 + ADAPTED_DILUTE max nu0), log T0 and u0' / max |u0'| (the max over z) at heights z."""
     p = flow.profiles(z)
-    parts = (np.log(p["nu0"] + ADAPTED_DILUTE * flow.nu_max), np.log(p["T0"]),
-             p["du0"] / max(float(np.max(np.abs(p["du0"]))), 1e-300))
-    return np.concatenate([[0.0], np.cumsum(sum(np.abs(np.diff(q)) for q in parts))])
+    return np.array([np.log(p["nu0"] + ADAPTED_DILUTE * flow.nu_max), np.log(p["T0"]),
+                     p["du0"] / max(float(np.max(np.abs(p["du0"]))), 1e-300)])
 
 
 def adapted_map(flow, z_max: float, z_h: float) -> grid.AdaptedMap:
@@ -61,12 +69,14 @@ class Setup:
     z_h: float
     grid: str = GRID
     interfaces: tuple = ()  # 'mdcheb' only
+    weights: tuple = ()     # 'mdcheb' only
 
     @classmethod
     def of(cls, problem: StabilityProblem, method: str, order: int, z_max: float | None, z_h: float | None,
            grid: str = GRID):
         """With the default domain: z_max = default_z_max(h, k), z_h = min(h, z_max / 4); for 'mdcheb' the
-        interfaces of surface_interfaces and z_h = min(h, a quarter of the last subdomain)."""
+        interfaces of surface_interfaces, z_h = min(h, a quarter of the last subdomain) and the weights of
+        profile_weights."""
         ranges.choice("grid", grid, GRIDS)
         flow = problem.baseflow
         z_max = z_max or default_z_max(flow.h, problem.k)
@@ -74,7 +84,9 @@ class Setup:
             return cls(problem, method, order, z_max, z_h or min(flow.h, z_max / 4), grid)
         interfaces = surface_interfaces(flow, z_max)
         top = z_max - (interfaces[-1] if interfaces else 0.0)
-        return cls(problem, method, order, z_max, z_h or min(flow.h, top / 4), grid, interfaces)
+        z_h = z_h or min(flow.h, top / 4)
+        weights = profile_weights(flow, multidomain.Subdomains(z_max, z_h, interfaces))
+        return cls(problem, method, order, z_max, z_h, grid, interfaces, weights)
 
     @functools.cached_property
     def mapping(self):
@@ -88,7 +100,8 @@ class Setup:
         """(disc, A, B, col_scale); part = (rank, size): only that rank's rows of solver.node_partition;
         permute: see discretization.assemble."""
         disc = discretization.discretize(method or self.method, n, self.z_max, self.z_h, order or self.order,
-                                         mapping=self.mapping, interfaces=self.interfaces)
+                                         mapping=self.mapping, interfaces=self.interfaces,
+                                         weights=self.weights)
         lo, hi = (i // 5 for i in eigensolvers.node_partition(n, 5, part[1], part[0]))
         row_scale, col_scale = self.problem.scaling(disc.z)
         A, B = discretization.assemble(disc, self.problem.coefficients(disc.z[lo:hi]), self.problem.boundary_rows(),
@@ -97,12 +110,28 @@ class Setup:
 
 
 def surface_interfaces(flow, z_max: float) -> tuple:
-    """The interfaces of 'mdcheb' (which gives each subdomain as many points): where nu0 falls to SURFACE_LEVELS
-    of its maximum above the maximum (the free surface, where the profiles bend), the base flow's far-field cut
-    (its derivatives are not continuous there), and below the surface layer, equal pieces of at most
-    BULK_LENGTH; those below z_max / 2."""
+    """The interfaces of 'mdcheb': where nu0 falls to SURFACE_LEVELS of its maximum above the maximum (the free
+    surface, where the profiles bend), the base flow's far-field cut (its derivatives are not continuous
+    there), below them pieces GRADING times longer than the one above (a geometric mesh: the profiles' scales
+    grow with the distance from the surface) while shorter than BULK_LENGTH, and below those equal pieces of at
+    most BULK_LENGTH; those below z_max / 2."""
     levels = [level for level in SURFACE_LEVELS if level * flow.nu_max > flow.state([flow.z_cut])[0][0]]
     surface = sorted({*(flow.thickness(level)[0] for level in levels), flow.z_cut})
-    pieces = math.ceil(surface[0] / BULK_LENGTH)
-    points = [surface[0] * i / pieces for i in range(1, pieces)] + surface
+    graded = surface[:1]
+    length = surface[1] - surface[0] if len(surface) > 1 else BULK_LENGTH
+    while (length := GRADING * length) < BULK_LENGTH and graded[0] - length > 0:
+        graded.insert(0, graded[0] - length)
+    pieces = math.ceil(graded[0] / BULK_LENGTH)
+    points = [graded[0] * i / pieces for i in range(1, pieces)] + graded[:-1] + surface
     return tuple(float(z) for z in points if 0 < z < z_max / 2)
+
+
+def profile_weights(flow, subdomains: multidomain.Subdomains) -> tuple:
+    """The subdomains' shares of the points: PROFILE_FLOOR plus the Chebyshev degree that resolves
+    flow_variation's quantities (monitored) there to PROFILE_TOL (measured on PROFILE_POINTS each)."""
+    nodes = subdomains.nodes(PROFILE_POINTS)
+    values = np.split(monitored(flow, np.concatenate(nodes)), len(nodes), axis=1)
+    degrees = np.array([multidomain.degree(v, PROFILE_TOL) for v in values], dtype=float)
+    mean = np.mean(degrees[:-1]) if degrees.size > 1 else 1.0
+    degrees[-1] = max(degrees[-1], mean)
+    return tuple(float(w) for w in degrees + PROFILE_FLOOR * mean)
