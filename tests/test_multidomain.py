@@ -1,5 +1,6 @@
 """Multi-domain Chebyshev collocation ('mdcheb'): a manufactured problem with known eigenvalues, then the
 stability problem against finite differences at point B and at a dense flow."""
+import dataclasses
 import math
 
 import numpy as np
@@ -8,9 +9,13 @@ from conftest import POINT_B, flow
 from test_grid import H16, H30
 
 from granslepc.errors import InputError
+from granslepc.flows import inverse
 from granslepc.numerics import discretization, eigensolvers, multidomain
+from granslepc.physics.model import Material
 from granslepc.settings import Settings
 from granslepc.stability import confirmation, spectrum
+from granslepc.stability.domain import Setup
+from granslepc.stability.levels import solve_level
 from granslepc.stability.problem import BoundaryRow, StabilityProblem
 
 # (theta, nu0(0)) of the dense flow h 12.8, nubar 0.224 (from the (h, nubar) inversion; the test checks them)
@@ -69,6 +74,20 @@ def test_interface_rows_make_the_system_square_and_keep_the_first_order_equation
     assert [(node, eq, list(Q)) for node, eq, _, Q, _ in conds] == [(i, 0, [1.0, 0.0]) for i in disc.interfaces]
 
 
+def test_points_are_shared_by_weight_and_a_degree_is_that_of_the_last_coefficient():
+    grid = multidomain.Subdomains(10.0, 1.0, (2.0, 5.0), (1.0, 3.0, 2.0))
+    sizes = grid.sizes(121)
+    assert sum(sizes) - 2 == 121 and min(sizes) >= multidomain.MIN_POINTS
+    assert np.allclose(np.array(sizes) - 1, np.array([1, 3, 2]) * 20, atol=1)   # 120 intervals as 1 : 3 : 2
+    assert multidomain.Subdomains(10.0, 1.0, (2.0, 5.0)).sizes(121) == [41, 41, 41]
+    z = grid.nodes(33)
+    x = (z[1] - 3.5) / 1.5                                  # the second subdomain's [2, 5] as [-1, 1]
+    assert multidomain.degree(np.cos(7 * np.arccos(x)), 1e-12) == 7            # T_7
+    assert multidomain.degree([x**5 - x, 2 + 0 * x], 1e-12) == 5
+    # exp: coefficients 2 I_k(1), below 1e-10 from k 11 (I_11(1) = 1.4e-11, I_10(1) = 2.8e-10)
+    assert multidomain.degree(np.exp(x), 1e-10) == 10
+
+
 def test_subdomain_inputs_are_checked():
     with pytest.raises(InputError, match="interfaces"):
         discretization.discretize("mdcheb", 40, 10.0, 1.0, interfaces=(3.0, 2.0))
@@ -76,6 +95,8 @@ def test_subdomain_inputs_are_checked():
         discretization.discretize("mdcheb", 40, 10.0, 4.0, interfaces=(3.0,))
     with pytest.raises(InputError, match="n must be an integer >= 11"):
         discretization.discretize("mdcheb", 10, 10.0, 1.0, interfaces=(3.0,))
+    with pytest.raises(InputError, match="weights must be 2 positive numbers"):
+        discretization.discretize("mdcheb", 40, 10.0, 1.0, interfaces=(3.0,), weights=(1.0, 0.0))
 
 
 def test_point_B_to_1e_8(is_real):
@@ -122,3 +143,23 @@ def test_thick_and_dense_flows_rightmost_modes_by_both_discretizations(theta_nu,
         assert abs(a.sigma - b.sigma) < agree, (a.sigma, b.sigma)
     # the mdcheb modes confirmed by FD order 8 at n 3000 (confirmation.confirm), as the FD resolution found them
     assert all(c.difference < agree for c in confirmation.confirm(result, 3000))
+
+
+@pytest.mark.slow
+def test_thick_dense_margin_mode_by_both_discretizations(is_real):
+    """Figure 4's dense margin at h 30 (nubar 0.24683, k 0.059011, issue 21 item 6): nu0 falls from 0.5 to 2e-4
+    of its maximum within 2e-4 d at the surface, and nu^ peaks there. FD order 8 (adapted grid) at n 4557 and
+    6836 agree to 3e-9 (measured 1.9e-9, 2.1e-9); mdcheb, aimed at it from n 200, resolves it as physical (at
+    n 600) and agrees with FD to 3e-8 (measured 1.1e-8 in the real formulation: its errors level off at 1e-9 to
+    1e-8, round-off of the surface layer's large blocks). Its points shared equally
+    among the same subdomains (no profile weights) leave it off by 2e-4 at n 450 (the old layout: 5e-5 at
+    n 800)."""
+    problem = StabilityProblem(inverse.solve(Material(), 30.0, 0.24683), 0.059011, real=is_real)
+    guess = 0.001523 + 0.09797j
+    fd_setup = Setup.of(problem, "fd", 8, None, None)
+    fd = [solve_level(fd_setup, n, [guess], 1, {}).sigma[0] for n in (4557, 6836)]
+    assert abs(fd[1] - fd[0]) < 3e-9, fd
+    md = spectrum.compute(problem, nev=1, near=[guess], settings=Settings(method="mdcheb", sigma_tol=1e-6)).modes[0]
+    assert md.kind == "physical" and abs(md.sigma - fd[1]) < 3e-8, (md, fd)
+    equal = dataclasses.replace(Setup.of(problem, "mdcheb", 8, None, None), weights=())
+    assert abs(solve_level(equal, 450, [guess], 1, {}).sigma[0] - fd[1]) > 1e-5
