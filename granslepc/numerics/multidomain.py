@@ -80,9 +80,9 @@ class Subdomains:
     def nodes(self, size: int) -> list:
         """The heights of `size` Chebyshev points on each subdomain (as derivative_matrices maps them)."""
         s = -np.cos(np.pi * np.arange(size) / (size - 1))
-        return [self._mapped(p, s)[0] for p in range(len(self.edges) - 1)]
+        return [self.mapped(p, s)[0] for p in range(len(self.edges) - 1)]
 
-    def _mapped(self, p: int, s):
+    def mapped(self, p: int, s):
         """(z, dz/ds, d2z/ds2) of subdomain p at s in [-1, 1]: affine, the last through last_map."""
         edges = self.edges
         if p == len(edges) - 2:
@@ -101,7 +101,7 @@ def derivative_matrices(n: int, grid: Subdomains):
     blocks = []
     for p, size in enumerate(sizes):
         s, D1s, D2s = chebyshev.derivative_matrices(size)
-        z, dz, d2z = grid._mapped(p, s)
+        z, dz, d2z = grid.mapped(p, s)
         blocks.append((z, *chain_rule(D1s, D2s, dz, d2z)))
     starts = np.cumsum([0] + [size - 1 for size in sizes])  # first node of each subdomain
     nodes = starts[1:-1]
