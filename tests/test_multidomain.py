@@ -149,9 +149,9 @@ def test_thick_and_dense_flows_rightmost_modes_by_both_discretizations(theta_nu,
 def test_thick_dense_margin_mode_by_both_discretizations(is_real):
     """Figure 4's dense margin at h 30 (nubar 0.24683, k 0.059011, issue 21 item 6): nu0 falls from 0.5 to 2e-4
     of its maximum within 2e-4 d at the surface, and nu^ peaks there. FD order 8 (adapted grid) at n 4557 and
-    6836 agree to 3e-9 (measured 1.9e-9, 2.1e-9); mdcheb, aimed at it from n 200, resolves it as physical (at
-    n 600) and agrees with FD to 3e-8 (measured 1.1e-8 in the real formulation: its errors level off at 1e-9 to
-    1e-8, round-off of the surface layer's large blocks). Its points shared equally
+    6836 agree to 3e-9 (measured 1.9e-9, 2.1e-9); mdcheb, aimed at it from n 400, resolves it as physical (at
+    n 600) and agrees with FD to 3e-8 (measured 1.1e-8: its values move by 1e-8 with the shift at one n, the
+    eigenvalue ill conditioned in the surface layer's thin subdomains). Its points shared equally
     among the same subdomains (no profile weights) leave it off by 2e-4 at n 450 (the old layout: 5e-5 at
     n 800)."""
     problem = StabilityProblem(inverse.solve(Material(), 30.0, 0.24683), 0.059011, real=is_real)
