@@ -17,6 +17,7 @@ from granslepc.stability.problem import StabilityProblem
 SIGMA_B = 0.0589805999857 + 0.0716660664630j   # point B, k 0.2 (known to 1e-10)
 H30 = (22.642116034424763, 0.014208774017181978)    # h 30, nubar 0.1 (inverse.solve)
 H16 = (21.984196640751794, 0.04032971212099576)     # h 16, nubar 0.3: T0 ~ 0.002 at the surface
+H16_DENSE = (21.642059766907078, 0.05728961157557803)   # h 16, nubar 0.4: T0 4e-5 at the surface (inverse.solve)
 
 
 def layered(z_max=80.0, z_h=16.0, share=0.5):
@@ -53,6 +54,17 @@ def test_point_density_follows_the_monitor():
     assert np.allclose(no_share, malik, rtol=1e-12, atol=1e-12)
 
 
+def test_cores_do_not_widen_with_the_domain():
+    """The same monitor on [0, 80] and on [0, 8000] (a long wave's z_max = 15 / k): the same clusters, as narrow
+    as the sharp layer's quantiles (the cores' floor scales with z_h, not z_max: 1e-6 z_max would be 8e-3)."""
+    z = np.union1d(np.linspace(0, 40.0, 4001), 15 + np.linspace(-0.2, 0.2, 2001))
+    cumulative = 3 * (1 + np.tanh((z - 15) / 0.01)) / 2 + (1 + np.tanh((z - 3) / 0.5)) / 2
+    short, long = (grid.AdaptedMap.of(z_max, 16.0, np.append(z, z_max), np.append(cumulative, cumulative[-1]))
+                   for z_max in (80.0, 8000.0))
+    assert np.array_equal(short.centres, long.centres) and np.array_equal(short.widths, long.widths)
+    assert np.max(long.widths[np.abs(long.centres - 15) < 0.012]) < 0.005     # 10 cores, in a layer 0.01 wide
+
+
 @pytest.mark.parametrize("bad", [dict(share=1.0), dict(cumulative=np.zeros(11)), dict(z=np.linspace(0, 5, 11))])
 def test_bad_monitor_or_share_is_refused(bad):
     args = dict(z=np.linspace(0, 10, 11), cumulative=np.arange(11.0), share=0.5) | bad
@@ -72,8 +84,8 @@ def test_point_b_on_the_adapted_grid(is_real):
     assert s.modes[0].physical and abs(s.modes[0].sigma - SIGMA_B) < 1e-8
 
 
-def sigmas(theta_nu, target, ns, kind):
-    setup = domain.Setup.of(StabilityProblem(flow(*theta_nu), 0.2, real=True), "fd", 8, None, None, kind)
+def sigmas(theta_nu, target, ns, kind, k=0.2):
+    setup = domain.Setup.of(StabilityProblem(flow(*theta_nu), k, real=True), "fd", 8, None, None, kind)
     out = []
     for n in ns:
         _, A, B, _ = setup.matrices(n)
@@ -102,6 +114,18 @@ def test_dense_flow_converges_at_the_design_order_on_the_adapted_grid():
     assert np.all((orders > 6.5) & (orders < 9.5)) and steps[-1] < 1e-8
     malik = sigmas(H16, adapted[-1], ns[-1:], "malik")
     assert abs(malik[0] - adapted[-1]) > 1e5 * steps[-1]
+
+
+def test_long_wave_at_a_sharp_free_surface_converges_at_the_design_order():
+    """h 16, nubar 0.4, k 0.02 (surface e-folding length of nu0 5e-5 d, z_max = 15 / k = 750): FD order 8
+    converges at its order from n 1350 and passes the default target 1e-8 |sigma| by n 4557. When the cores'
+    floor grew with z_max (7.5e-4 d, wider than the surface's clusters) it was pre-asymptotic to n 4557
+    (steps 8e-4, 2e-4, 9e-6, 8e-8) and reached the target only near n 15000."""
+    ns = np.array([1350, 2025, 3038, 4557])
+    adapted = sigmas(H16_DENSE, -0.0173310 + 0.0606891j, ns, "adapted", k=0.02)
+    steps = np.abs(np.diff(adapted))
+    orders = np.log(steps[:-1] / steps[1:]) / np.log(ns[2:] / ns[1:-1])
+    assert np.all((orders > 7) & (orders < 9.5)) and steps[-1] < 2e-10
 
 
 def test_cli_grid_option(tmp_path):

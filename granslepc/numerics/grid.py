@@ -67,7 +67,8 @@ class AdaptedMap:
     def of(cls, z_max: float, z_h: float, z, cumulative, share: float = 0.5, count: int = 16) -> "AdaptedMap":
         """`count` clusters at the quantiles of a cumulative monitor (non-decreasing, not constant; e.g. the
         total variation of log profiles), sampled at increasing heights z covering [0, z_max]; each core
-        as wide as the spacing of its neighbours."""
+        as wide as the spacing of its neighbours, at least 1e-6 z_h (the layers' scale, not z_max's: at long
+        waves z_max ~ 15 / k would widen the cores beyond a sharp free surface's e-folding length)."""
         z, cumulative = np.asarray(z, dtype=float), np.asarray(cumulative, dtype=float)
         if not (z.ndim == 1 and z.shape == cumulative.shape and np.all(np.diff(z) > 0) and z[0] <= 0
                 and z[-1] >= z_max and np.all(np.isfinite(cumulative)) and np.all(np.diff(cumulative) >= 0)
@@ -78,7 +79,7 @@ class AdaptedMap:
             raise InputError(f"the adapted map needs count >= 2 clusters, got {count!r}")
         levels = cumulative[0] + (np.arange(count) + 0.5) / count * (cumulative[-1] - cumulative[0])
         centres = np.clip(np.interp(levels, cumulative, z), 0.0, z_max)
-        widths = np.maximum(np.gradient(centres), 1e-6 * z_max)
+        widths = np.maximum(np.gradient(centres), 1e-6 * z_h)
         return cls(z_max, z_h, share, centres, widths)
 
     @functools.cached_property
