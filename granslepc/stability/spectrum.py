@@ -25,7 +25,7 @@ works in three steps:
    fell into the continuum; h 30, nubar 0.24683, k 0.059) is solved again where n is raised (LOST_LEVELS
    tries) and, found, followed with its counterpart one level lower (refinement.located). With the default bound, n
    passes n_max (to Settings.reach) where the pending modes' errors predict the target within REACH_LEVELS
-   steps (refinement.bound: h 16, nubar 0.4, k 0.02 has 7.6e-8 at n 4557).
+   steps (refinement.bound: long waves at thick dense flows).
 
 Kinds: physical (error within target, whatever n it needed), unresolved (consistent eigenfunction, error above
 target at n_max), spurious (the two resolutions disagree), continuum (on the segment, a motionless density
