@@ -289,8 +289,9 @@ def test_a_scout_candidate_that_n_400_does_not_hold_is_looked_for_again():
 def test_the_default_bound_is_passed_only_where_the_errors_rate_predicts_the_target():
     """refinement.bound (issue 21 item 5): with the default n_max a pending mode whose error fell by its observed
     rate reaches past N_MAX (to Settings.reach) when two more steps at that rate meet its target (h 16, nubar 0.4,
-    k 0.02, sigma_tol 1e-6: 7.6e-8 at n 4557 against a target 6.3e-8, physical at 6836); not when the rate is
-    too slow, when one mode would not make it, or with an explicit n_max."""
+    k 0.02, sigma_tol 1e-6, on the grid before its cores' floor scaled with z_h: 7.6e-8 at n 4557 against a target
+    6.3e-8, physical at 6836); not when the rate is too slow, when one mode would not make it, or with an explicit
+    n_max."""
     sigma = -0.0173 + 0.0607j
     fine = types.SimpleNamespace(sigma=[sigma, -0.0547 + 0.4769j])
     tol = settings.Settings(sigma_tol=1e-6)

@@ -19,13 +19,13 @@ works in three steps:
    every pending mode's error has now failed to fall by CONVERGING at STALLS successive steps (an error can
    rise once before the asymptotic rate: 1.2e-6 at n 600 after less at 400, then 7e-8 at 900), when the level
    stays. Spurious candidates right of the kept modes whose error is below their distance to the continuum
-   (refinement.suspects: a dense flow's modes that n does not yet resolve) are probed at the raised n with them, and
-   followed while they neither stall twice nor walk into the continuum (refinement.grown). A candidate (the scout's, a
-   near point) right of every reported mode that the first n holds no eigenvalue near (refinement.lost: its refinement
-   fell into the continuum; h 30, nubar 0.24683, k 0.059) is solved again where n is raised (LOST_LEVELS
-   tries) and, found, followed with its counterpart one level lower (refinement.located). With the default bound, n
-   passes n_max (to Settings.reach) where the pending modes' errors predict the target within REACH_LEVELS
-   steps (refinement.bound: long waves at thick dense flows).
+   (refinement.suspects: a dense flow's modes that n does not yet resolve) are probed at the raised n with them,
+   and followed while they neither stall twice nor walk into the continuum (refinement.grown). A candidate (the
+   scout's, a near point) right of every reported mode that the first n holds no eigenvalue near (refinement.lost:
+   its refinement fell into the continuum; h 30, nubar 0.24683, k 0.059) is solved again where n is raised
+   (refinement.LOST_LEVELS tries) and, found, followed with its counterpart one level lower (refinement.located).
+   With the default bound, n passes n_max (to Settings.reach) where the pending modes' errors predict the target
+   within refinement.REACH_LEVELS steps (refinement.bound: long waves at thick dense flows).
 
 Kinds: physical (error within target, whatever n it needed), unresolved (consistent eigenfunction, error above
 target at n_max), spurious (the two resolutions disagree), continuum (on the segment, a motionless density
