@@ -15,6 +15,7 @@ from granslepc.jobs import runner
 from granslepc.numerics import eigensolvers
 from granslepc.physics.model import Material
 from granslepc.stability import continuum, levels, refinement, spectrum
+from granslepc.stability.domain import Setup
 from granslepc.stability.problem import StabilityProblem
 from granslepc.studies import critical, dispersion, marginal_curve
 
@@ -304,3 +305,50 @@ def test_the_default_bound_is_passed_only_where_the_errors_rate_predicts_the_tar
     explicit = settings.Settings(sigma_tol=1e-6, n_max=4557)
     assert refinement.bound(explicit, fine, [0], fast, history) == explicit.reach == 4557
     assert refinement.bound(tol, fine, [0], fast, []) == tol.top                 # no rate yet at the first level
+
+
+def test_a_value_that_moves_with_the_target_is_no_eigenvalue(monkeypatch):
+    """refinement.moves_with_target on a synthetic pencil with one eigenvalue, -2.0023 + 0.1349i, and a region
+    where the shift-and-invert returns the target itself (displaced by 1e-5: the rounding-singular crowd): the
+    eigenvalue is found again from the second target, the value in the region is not, with [(n, sigma),
+    (n, found)] as evidence; a target that converges to nothing is no evidence."""
+    eigenvalue = -2.0023 + 0.1349j
+
+    def solve(setup, n, targets, per_target, options):
+        found = {t: eigenvalue if abs(target - eigenvalue) < 0.05 else target + 1e-5 for t, target in
+                 enumerate(targets) if abs(target + 5) > 1}
+        return types.SimpleNamespace(by_target=found)
+
+    monkeypatch.setattr(refinement, "solve_level", solve)
+    fine = _level([eigenvalue, -2.2354 + 0.0421j, -5.1 + 0.1j], 400)
+    moved = refinement.moves_with_target(None, fine, [0, 1, 2], {})
+    assert list(moved) == [1]
+    (n0, s0), (n1, s1) = moved[1]
+    assert n0 == n1 == 400 and s0 == fine.sigma[1]
+    assert abs(s1 - s0) == pytest.approx(refinement.SHIFT_TEST * abs(s0), rel=1e-2)
+
+
+@pytest.mark.slow
+def test_a_dense_flow_at_k_1_reports_its_isolated_modes_not_the_crowds_shadows(is_real):
+    """h 8.5, nubar 0.4, k 1, sigma_tol 1e-6 (issue 21 items 3, 6; ~15 s): the rightmost FD value -2.2354 +
+    0.0421i lies where the pencil is singular to rounding (inside the continuum's crowd of images), followed the
+    target of each refinement and stalled at an error ~2.4e-4 up to n_max; it moves with the target (spurious,
+    with the shift test as its evidence), and the two reported modes are physical and agree with the dense
+    Chebyshev collocation on subdomains ('mdcheb', an independent discretization) to 1e-6 relative; mdcheb's
+    value near -2.2354 + 0.0421i moves with its target too (the crowd's shadow, in both discretizations)."""
+    problem = StabilityProblem(inverse.solve(Material(), 8.5, 0.40), 1.0, real=is_real)
+    s = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6))
+    assert [m.kind for m in s.modes] == ["physical", "physical"], [(m.sigma, m.kind, m.error) for m in s.modes]
+    shadow = min(s.rejected, key=lambda m: abs(m.sigma - (-2.2354 + 0.0421j)))
+    assert abs(shadow.sigma - (-2.2354 + 0.0421j)) < 2e-3 and shadow.kind == "spurious", shadow
+    assert len(shadow.evidence) == 2 and abs(shadow.evidence[1][1] - shadow.sigma) > (
+        refinement.FOLLOWS * refinement.SHIFT_TEST * abs(shadow.sigma))
+    md = spectrum.compute(problem, 2, settings.Settings(method="mdcheb", sigma_tol=1e-6),
+                          near=[m.sigma for m in s.modes])
+    assert all(m.physical for m in md.modes)
+    for m in s.modes:
+        other = min(md.modes, key=lambda o: abs(o.sigma - m.sigma))
+        assert abs(other.sigma - m.sigma) < 1e-6 * abs(m.sigma), (m.sigma, other.sigma)
+    setup = Setup.of(problem, "mdcheb", 8, None, None)   # its pencil is singular to rounding there too
+    level = levels.solve_level(setup, 400, [shadow.sigma], 1, {})
+    assert abs(level.sigma[0] - shadow.sigma) < 2e-3 and list(refinement.moves_with_target(setup, level, [0], {}))

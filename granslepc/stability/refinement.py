@@ -24,6 +24,8 @@ SUSPECT = 1.0             # a spurious candidate right of the kept modes whose e
                           # distance to the continuum may be a mode n does not yet resolve: it is followed in n too
 SPARE = 2                 # modes followed through the resolutions beyond nev (one may turn out spurious)
 LOST_LEVELS = 2           # tries, each where n is raised, for a candidate that the first resolution holds nothing near
+SHIFT_TEST = 1e-3         # the second target of moves_with_target lies this fraction of |sigma| from sigma
+FOLLOWS = 0.1             # ... and a value found again farther than this fraction of that from sigma moved with the target
 
 
 def walks(setup: Setup, fine: Level, which, segment, options: dict) -> dict:
@@ -45,6 +47,24 @@ def walks(setup: Setup, fine: Level, which, segment, options: dict) -> dict:
             else:
                 walk.append((n, found[t]))
     return {i: walk for i, walk in walks.items() if gap(walk[-1][1]) <= WALK * gap(walk[0][1])}
+
+
+def moves_with_target(setup: Setup, fine: Level, which, options: dict) -> dict:
+    """{i: evidence} of the eigenpairs `which` of `fine` that are no eigenvalues of the pencil: solved again at the
+    same n from a target SHIFT_TEST |sigma| away (opposite to levels.offset), the value found lies farther than
+    FOLLOWS times that from sigma; evidence: [(n, sigma), (n, the value found)]. An eigenvalue is found again
+    from anywhere near it; inside the crowd of the continuum's images of a dense flow at large k the pencil is
+    singular to rounding (sigma_min(A - zB) / ||A|| < 1e-16 up to Im z 0.08 at Re z -2.3, n 400) and the
+    shift-and-invert returns a value near whatever target it is given (h 8.5, nubar 0.4, k 1: -2.2354 + 0.0421i,
+    found 5e-5 to 8e-4 from each of 8 targets up to 0.03 away; its error, the offset of levels.offset, stalls at
+    ~2.5e-4 in n). A target that converges to nothing is no evidence: that eigenpair is not returned."""
+    if not which:
+        return {}
+    n = int(fine.disc.n)
+    shifts = [-SHIFT_TEST * max(abs(fine.sigma[i]), 1e-2) * (1 + 1j) / math.sqrt(2) for i in which]
+    found = solve_level(setup, n, [fine.sigma[i] + d for i, d in zip(which, shifts)], 1, options).by_target
+    return {i: [(n, fine.sigma[i]), (n, found[t])] for t, (i, d) in enumerate(zip(which, shifts))
+            if t in found and abs(found[t] - fine.sigma[i]) > FOLLOWS * abs(d)}
 
 
 def suspects(fine: Level, kinds, kept, nev: int, segment, history, exclude) -> list:

@@ -28,7 +28,9 @@ works in three steps:
    steps (refinement.bound: h 16, nubar 0.4, k 0.02 has 7.6e-8 at n 4557).
 
 Kinds: physical (error within target, whatever n it needed), unresolved (consistent eigenfunction, error above
-target at n_max), spurious (the two resolutions disagree), continuum (on the segment, a motionless density
+target at n_max), spurious (the two resolutions disagree, or the value moves with the target: no eigenvalue,
+refinement.moves_with_target, tested for the unresolved modes of the first level, those that stall and those left
+unresolved), continuum (on the segment, a motionless density
 perturbation, or an image of the segment that walks into it as n grows: Mode.evidence holds the walk).
 For kx = 0 the spectrum is symmetric under complex conjugation (the mirror y -> -y): each conjugate pair is
 reported once, with Im sigma >= 0. For oblique modes (kx != 0) it is not, every eigenvalue is reported, and the
@@ -65,7 +67,8 @@ class Mode:
     kind: str             # one of KINDS
     fields: np.ndarray | None  # (5, n) complex: nu^, u^, v^, w^, T^ on the grid, max |velocity| = 1
     n: int = 0            # resolution it was computed at
-    evidence: list = dataclasses.field(default_factory=list)  # [(n, sigma), ...] of a continuum image's walk
+    evidence: list = dataclasses.field(default_factory=list)  # [(n, sigma), ...] of a continuum image's walk, or
+    # of a spurious value's two solves from two targets (refinement.moves_with_target)
 
     @property
     def physical(self) -> bool:
@@ -145,9 +148,10 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
         kind == "unresolved" or walk_spurious and kind == "spurious")], segment, options)   # would lead the report
     lost = refinement.lost(fine, targets if target is None else [], right, segment, nev)
     levels, history, demoted = [n], [], set()   # history: [(sigma, error)] of the followed ones at each lower level
+    shifted, tested = {}, set()   # this level's eigenpairs that moved with the target, and those tested
     while True:
         kinds = classify(fine, coarse, segment, sigma_tol, sigma_floor)
-        for i in demoted:   # a probe at the raised n found these spurious
+        for i in demoted:   # a probe at the raised n (or the shift test) found these spurious
             kinds[i] = ("spurious", kinds[i][1])
         for i in walked:
             kinds[i] = ("continuum", kinds[i][1])
@@ -155,6 +159,14 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
                       key=lambda i: -fine.sigma[i].real)[:nev + refinement.SPARE]
         pending = [i for i in kept[:nev] if kinds[i][0] == "unresolved"
                    and refinement.stalls(fine.sigma[i], kinds[i][1], history) < refinement.STALLS]
+        shaky = [i for i in kept[:nev] if kinds[i][0] == "unresolved" and i not in tested and (
+            len(levels) == 1 or refinement.stalls(fine.sigma[i], kinds[i][1], history))]   # first level, or stalled
+        tested |= set(shaky)
+        moved = refinement.moves_with_target(setup, fine, shaky, options)
+        if moved:   # no eigenvalues: the kept modes chosen again at this level without them
+            shifted.update(moved)
+            demoted |= set(moved)
+            continue
         suspects = refinement.suspects(fine, kinds, kept[:nev], nev, segment, history, demoted | set(walked))
         bound = refinement.bound(settings, fine, pending, kinds, history)
         if not (pending or suspects or lost) or round(GROWTH * n) > bound:
@@ -174,8 +186,8 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
         demoted = set()
         history.append([(fine.sigma[i], kinds[i][1]) for i in followed] + [(s, math.inf) for s in
                                                                              (found.sigma if found else ())])
-        rejected += _rejected(fine, kinds, n, walked)
-        walked = {}
+        rejected += _rejected(fine, kinds, n, {**walked, **shifted})
+        walked, shifted, tested = {}, {}, set()
         n = raised
         rest = [fine.sigma[i] for i in kept if i not in pending]
         coarse = subset(fine, followed)
@@ -185,12 +197,18 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
         if found:
             fine, coarse = merged(fine, found), merged(coarse, partners)
         levels.append(n)
+    moved = refinement.moves_with_target(setup, fine, [i for i in kept if kinds[i][0] == "unresolved"
+                                                      and i not in tested], options)
+    for i in moved:
+        kinds[i] = ("spurious", kinds[i][1])
+    shifted.update(moved)
+    kept = [i for i in kept if i not in moved]
     last = refinement.walks(setup, fine, [i for i in kept[:nev] if kinds[i][0] == "unresolved"], segment, options)
     for i in last:
         kinds[i] = ("continuum", kinds[i][1])
     walked.update(last)
     modes = [_mode(fine, i, kinds[i], n) for i in kept if i not in last][:nev]
-    rejected += _rejected(fine, kinds, n, walked)
+    rejected += _rejected(fine, kinds, n, {**walked, **shifted})
     reports = fine.reports
     info = {"solver": reports[0]["solver"] if reports else "none", "source": source, "targets": len(targets),
             "requested": sum(r["requested"] for r in reports), "converged": sum(r["converged"] for r in reports),
