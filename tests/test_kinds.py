@@ -330,19 +330,21 @@ def test_a_value_that_moves_with_the_target_is_no_eigenvalue(monkeypatch):
 
 @pytest.mark.slow
 def test_a_dense_flow_at_k_1_reports_its_isolated_modes_not_the_crowds_shadows(is_real):
-    """h 8.5, nubar 0.4, k 1, sigma_tol 1e-6 (issue 21 items 3, 6; ~15 s): the rightmost FD value -2.2354 +
-    0.0421i lies where the pencil is singular to rounding (inside the continuum's crowd of images), followed the
-    target of each refinement and stalled at an error ~2.4e-4 up to n_max; it moves with the target (spurious,
-    with the shift test as its evidence), and the two reported modes are physical and agree with the dense
-    Chebyshev collocation on subdomains ('mdcheb', an independent discretization) to 1e-6 relative; mdcheb's
-    value near -2.2354 + 0.0421i moves with its target too (the crowd's shadow, in both discretizations)."""
+    """h 8.5, nubar 0.4, k 1, sigma_tol 1e-6 (issue 21 items 3, 6; ~20 s): the FD value -2.2354 + 0.0421i, where
+    the pencil is singular to rounding (inside the continuum's crowd of images), followed the target of each
+    refinement and was reported second, unresolved, its error stalled at ~2.4e-4 (the real build; the complex
+    one meets such a value at -2.2185 + 0.0325i); it moves with the target (spurious, with the shift test as its
+    evidence), and the two reported modes are physical and agree with the dense Chebyshev collocation on
+    subdomains ('mdcheb', an independent discretization) to 1e-6 relative; mdcheb's value near the shadow moves
+    with its target too (the crowd's shadow, in both discretizations)."""
     problem = StabilityProblem(inverse.solve(Material(), 8.5, 0.40), 1.0, real=is_real)
     s = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6))
     assert [m.kind for m in s.modes] == ["physical", "physical"], [(m.sigma, m.kind, m.error) for m in s.modes]
-    shadow = min(s.rejected, key=lambda m: abs(m.sigma - (-2.2354 + 0.0421j)))
-    assert abs(shadow.sigma - (-2.2354 + 0.0421j)) < 2e-3 and shadow.kind == "spurious", shadow
-    assert len(shadow.evidence) == 2 and abs(shadow.evidence[1][1] - shadow.sigma) > (
-        refinement.FOLLOWS * refinement.SHIFT_TEST * abs(shadow.sigma))
+    shadows = [m for m in s.rejected if m.kind == "spurious" and len(m.evidence) == 2]   # the shift test's
+    assert all(abs(m.evidence[1][1] - m.sigma) > refinement.FOLLOWS * refinement.SHIFT_TEST * abs(m.sigma)
+               and m.evidence[0] == (m.n, m.sigma) for m in shadows), shadows
+    shadow = max(shadows, key=lambda m: m.sigma.real)   # where it lies depends on the targets and the build
+    assert s.modes[1].sigma.real < shadow.sigma.real < -2.1 and 0 < shadow.sigma.imag < 0.06, shadow   # reported
     md = spectrum.compute(problem, 2, settings.Settings(method="mdcheb", sigma_tol=1e-6),
                           near=[m.sigma for m in s.modes])
     assert all(m.physical for m in md.modes)
