@@ -48,12 +48,14 @@ def report(flow, result, as_json):
         print(f"confirmed at n {c['n']}: {c['re']:.10f} {c['im']:+.10f} i -> {found} ({c['seconds']:.2f} s, peak "
               f"resident {', '.join(f'{m:.0f}' for m in c['memory']['peak_rss_mib'])} MiB per rank{mumps})")
     counts = {kind: sum(m.kind == kind for m in result.rejected) for kind in ("spurious", "continuum")}
-    print(f"rejected on the way: {counts['spurious']} spurious, {counts['continuum']} continuum ({info['walks']} "
-          f"walking into it as n grows)")
-    walker = max((m for m in result.rejected if m.evidence), key=lambda m: m.sigma.real, default=None)
-    if walker is not None:
-        print("  the rightmost walk: " + ", ".join(f"{s.real:.4g} {s.imag:+.2g} i at n {n}"
-                                                   for n, s in walker.evidence))
+    print(f"rejected on the way: {counts['spurious']} spurious ({info['moved']} moving with the target), "
+          f"{counts['continuum']} continuum ({info['walks']} walking into it as n grows)")
+    for kind, what in (("continuum", "walk"), ("spurious", "value moving with the target")):
+        shown = max((m for m in result.rejected if m.evidence and m.kind == kind), key=lambda m: m.sigma.real,
+                    default=None)
+        if shown is not None:
+            print(f"  the rightmost {what}: " + ", ".join(f"{s.real:.4g} {s.imag:+.2g} i at n {n}"
+                                                         for n, s in shown.evidence))
 
 
 def print_flow(flow):

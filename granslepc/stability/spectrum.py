@@ -220,7 +220,8 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
             "grid": grid, "nev": nev, "continuum": [float(segment.real.min()), float(segment.real.max())],
             "continuum_imag": [float(segment.imag.min()), float(segment.imag.max())], "kx": problem.kx,
             "found": len(modes), "resolved": sum(m.physical for m in modes), "scout_n": scouts,
-            "walks": sum(m.kind == "continuum" and bool(m.evidence) for m in rejected)}
+            "walks": sum(m.kind == "continuum" and bool(m.evidence) for m in rejected),
+            "moved": sum(m.kind == "spurious" and bool(m.evidence) for m in rejected)}
     info.update({key: reports[0][key] for key in ("ncv", "max_it", "tolerance", "ranks", "real_equivalent_form")
                  if reports and key in reports[0]})
     if reports and "memory" in reports[-1]:
