@@ -25,7 +25,8 @@ SUSPECT = 1.0             # a spurious candidate right of the kept modes whose e
 SPARE = 2                 # modes followed through the resolutions beyond nev (one may turn out spurious)
 LOST_LEVELS = 2           # tries, each where n is raised, for a candidate that the first resolution holds nothing near
 SHIFT_TEST = 1e-3         # the second target of moves_with_target lies this fraction of |sigma| from sigma
-FOLLOWS = 0.1             # ... and a value found again farther than this fraction of that from sigma moved with the target
+FOLLOWS = 0.1             # ... and a value found again farther than this fraction of that from sigma moved with
+                          # the target
 
 
 def walks(setup: Setup, fine: Level, which, segment, options: dict) -> dict:
