@@ -430,6 +430,11 @@ def _sweep_2(job_path, out, *options):
                           env=clean_env(), capture_output=True, text=True, timeout=300)
 
 
+REACH = 0.45  # the kills fall within this fraction of the reference run's time, which pays the first start's costs
+              # (a fresh checkout's bytecode and caches) and the load of its moment: later runs took half of it (seed
+              # 3948027686, reference 22.2 s, a load falling from 6 to 4: 11 of 20 ended before their kill)
+
+
 @pytest.mark.slow
 def test_one_rank_killed_at_random_times_resumes_to_the_uninterrupted_file(tmp_path):
     """Issue 22 item 8: KILLS times, SIGKILL or SIGTERM to a random rank of `mpirun -n 2 granslepc sweep` at a
@@ -450,7 +455,7 @@ def test_one_rank_killed_at_random_times_resumes_to_the_uninterrupted_file(tmp_p
     ended_first, stale = 0, 0
     for trial in range(KILLS):
         out = tmp_path / f"out{trial}.h5"
-        signum, rank, delay = rng.choice([signal.SIGKILL, signal.SIGTERM]), rng.randrange(2), rng.uniform(0, span)
+        signum, rank, delay = rng.choice([signal.SIGKILL, signal.SIGTERM]), rng.randrange(2), rng.uniform(0, REACH * span)
         what = f"seed {seed}, trial {trial}: {signal.Signals(signum).name} to rank {rank} at {delay:.2f} s"
         begun = time.time()
         code, seconds, err = signal_one_rank(path, out, signum, lambda: time.time() - begun >= delay, rank)
