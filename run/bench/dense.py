@@ -41,7 +41,8 @@ about 300 s on 2 idle ranks by that measure, not timed there.
 On the idle machine (2026-12-22 16:00, load average 1.6-2.0: the run's own ranks; commit 480f703): critical 12.8
 on 2 ranks **331 s** (5.5 min; 658 CPU s, MPI's waits spinning; peak RSS 343 MiB), margins 0.084174 (k_c 0.15541,
 Im sigma 0.077513) and 0.298190 (k_c 0.13874, Im sigma 0.05162), both propagating: 20 % faster than 414 s, the
-goal of 300 s not met.
+goal of 300 s not met. Again at 17:49 (commit f2a330f: with the shift test of unresolved modes and the grid's
+core floor 1e-6 z_h): **336 s**, the same margins and digits, peak RSS 322 MiB.
 A climb in k (dispersion.climb, steps 0.05) for the root finder's evaluations instead of Brent's bounded search
 was tried and dropped: on the reduced search 286 -> 232 k-maximisation solves but 38 -> 44 in the polish, 1355
 solves in all, 95 CPU s (no gain measurable), the same margin.
