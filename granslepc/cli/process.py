@@ -52,8 +52,8 @@ EXIT_CODES = {0: "done", 1: "internal error (one line; the traceback with --debu
               3: "no steady flow: (h, nubar) or (theta, nu_wall) outside the steady-flow domain (a physical answer)",
               4: "the solver did not converge what was asked (no physical mode)",
               5: "sweep: every task failed (the file records each task's message)",
-              141: "the reader of the output went away (`| head`: the rest is not printed)",
               129: "hung up (SIGHUP)", 130: "interrupted (Ctrl-C, SIGINT)", 131: "quit (SIGQUIT)",
+              141: "the reader of the output went away (`| head`: the rest is not printed)",
               143: "terminated (SIGTERM)"}
 
 
