@@ -6,12 +6,16 @@ import numpy as np
 from ..errors import InputError
 
 
+def points(n: int) -> np.ndarray:
+    """The n Chebyshev-Gauss-Lobatto points s_j = -cos(pi j / (n - 1)) on [-1, 1], increasing."""
+    return -np.cos(np.pi * np.arange(n) / (n - 1))
+
+
 def derivative_matrices(n: int):
-    """(s, D1, D2): n Chebyshev points s_j = -cos(pi j / (n - 1)) (increasing) and dense d/ds, d2/ds2."""
+    """(s, D1, D2): the n Chebyshev points (points) and dense d/ds, d2/ds2."""
     if n < 4:
         raise InputError(f"n must be at least 4 Chebyshev points, got {n}")
-    N = n - 1
-    s = -np.cos(np.pi * np.arange(n) / N)
+    s = points(n)
     c = np.ones(n)
     c[[0, -1]] = 2.0
     c *= (-1.0) ** np.arange(n)

@@ -79,8 +79,7 @@ class Subdomains:
 
     def nodes(self, size: int) -> list:
         """The heights of `size` Chebyshev points on each subdomain (as derivative_matrices maps them)."""
-        s = -np.cos(np.pi * np.arange(size) / (size - 1))
-        return [self.mapped(p, s)[0] for p in range(len(self.edges) - 1)]
+        return [self.mapped(p, chebyshev.points(size))[0] for p in range(len(self.edges) - 1)]
 
     def mapped(self, p: int, s):
         """(z, dz/ds, d2z/ds2) of subdomain p at s in [-1, 1]: affine, the last through last_map."""

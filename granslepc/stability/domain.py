@@ -127,8 +127,9 @@ def surface_interfaces(flow, z_max: float) -> tuple:
 
 
 def profile_weights(flow, subdomains: multidomain.Subdomains) -> tuple:
-    """The subdomains' shares of the points: PROFILE_FLOOR plus the Chebyshev degree that resolves
-    flow_variation's quantities (monitored) there to PROFILE_TOL (measured on PROFILE_POINTS each)."""
+    """The subdomains' shares of the points: the Chebyshev degree that resolves flow_variation's quantities
+    (monitored) there to PROFILE_TOL (measured on PROFILE_POINTS each; the far-field subdomain's at least the
+    others' mean), plus PROFILE_FLOOR times that mean."""
     nodes = subdomains.nodes(PROFILE_POINTS)
     values = np.split(monitored(flow, np.concatenate(nodes)), len(nodes), axis=1)
     degrees = np.array([multidomain.degree(v, PROFILE_TOL) for v in values], dtype=float)
