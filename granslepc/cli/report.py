@@ -23,7 +23,7 @@ def report(flow, result, as_json):
     print(f"{info['solver']}: {info['source']} gave {info['targets']} target(s); {info['converged']} converged of "
           f"{info['requested']} requested (all converged: {info['all_converged']}, at most {info['iterations_max']} "
           f"restart(s) of max_it {info.get('max_it', '-')}, ncv {info.get('ncv', '-')}, tol {info.get('tolerance', '-')})")
-    reach = info.get("n_reach", info["n_max"])
+    reach = info["n_reach"]
     bound = f"bound {info['n_max']}" + (f", or {reach} where the errors predict the target" if reach > info["n_max"]
                                         else "")
     print(f"resolution: n = {info['n']} (levels {info['n_levels']}, {bound}), error vs n = "
