@@ -3,6 +3,7 @@ inclination of an unstable steady flow, on synthetic lines whose onset is known 
 at h 10 against the issue's 20.51 deg, serial against two ranks: tests/test_mpi.py)."""
 import json
 import math
+import re
 import types
 
 import numpy as np
@@ -211,5 +212,10 @@ def test_a_sweep_files_unresolved_onsets_and_unrated_critical_lines_as_not_conve
     assert spec.STATUS[int(ds.onset_status.values[0])] == "not converged"
     assert str(ds.onset_message.values[0]).startswith("no physical mode at nubar ")
     assert "the onset is not established" in str(ds.onset_message.values[0])
+    named = re.findall(r"([0-9.]+) \(theta ([0-9.]+) deg\)", str(ds.onset_message.values[0]))   # each with its theta
+    assert named and all(float(n) < 0.1 and float(t) == pytest.approx(20.0 + float(n), abs=1e-4) for n, t in named)
     assert spec.STATUS[int(ds.critical_status.values[0])] == "not converged"
-    assert "a margin beside them may be missed" in str(ds.critical_message.values[0])
+    message = str(ds.critical_message.values[0])
+    assert "a margin beside them may be missed" in message
+    listed = message.split(":")[0].removeprefix("no physical mode at nubar ").split(", ")
+    assert listed and all(float(n) < 0.1 for n in listed), message

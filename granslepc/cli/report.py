@@ -5,6 +5,7 @@ import json
 import math
 
 from ..io import netcdf
+from ..studies import critical
 
 
 def report(flow, result, as_json):
@@ -75,7 +76,7 @@ def print_onset(result):
               f"{result.nu_wall:.6g}): k_c = {result.k_c:.5g}, lambda_c = {result.lambda_c:.5g} "
               f"({result.lambda_c_over_h:.3g} h), Im sigma = {result.sigma_im:.5g}, {result.kind}{growth}")
     if result.unrated:
-        print("  no physical mode at " + ", ".join(f"nubar {n:.5g} (theta {t:.4f} deg)" for n, t in result.unrated)
+        print("  " + critical.unrated_text(result.unrated)
               + (": the onset is not established" if result.verdict == "unresolved" else ": above the onset"))
 
 
@@ -85,8 +86,7 @@ def print_critical(result):
     print(f"h = {result.h:g}: {result.verdict} (steady flows scanned over nubar {result.domain[0]:.4g} to "
           f"{result.domain[1]:.4g})")
     if result.unrated:
-        print("  no physical mode (G unknown, a margin beside them may be missed) at nubar "
-              + ", ".join(f"{n:.5g}" for n in result.unrated))
+        print(f"  {critical.unrated_text(result.unrated)}: G unknown there, a margin beside them may be missed")
     for m in result.marginal:
         print(f"  marginal nubar = {m.nubar:.6f} (theta = {m.theta_deg:.6f} deg, nu_wall = {m.nu_wall:.6g}): "
               f"k_c = {m.k_c:.5g}, lambda_c = {m.lambda_c:.5g} ({m.lambda_c / result.h:.3g} h), "

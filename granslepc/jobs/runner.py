@@ -109,7 +109,7 @@ def execute(job: Job, task: Task, comm) -> dict:
             record["status"] = {"no steady flow": "no steady flow", "unresolved": "not converged"}.get(o.verdict,
                                                                                                       "done")
             if o.unrated:
-                record["message"] = _unrated(n for n, _ in o.unrated) + (
+                record["message"] = critical.unrated_text(o.unrated) + (
                     ": below the lowest unstable theta found, the onset is not established" if o.verdict ==
                     "unresolved" else ": above the onset, which stands")
         else:
@@ -120,7 +120,7 @@ def execute(job: Job, task: Task, comm) -> dict:
             record["status"] = "no steady flow" if c.verdict == "no steady flow" else \
                 "not converged" if c.unrated else "done"
             if c.unrated:
-                record["message"] = _unrated(c.unrated) + ": G unknown there, a margin beside them may be missed"
+                record["message"] = critical.unrated_text(c.unrated) + ": G unknown there, a margin beside them may be missed"
     except NoSteadyFlow as exc:
         record.update(status="no steady flow", message=str(exc))
     except Exception as exc:   # recorded for this task; the sweep goes on
@@ -129,11 +129,6 @@ def execute(job: Job, task: Task, comm) -> dict:
                       traceback=traceback.format_exc(limit=8))
     record["seconds"] = time.perf_counter() - start
     return record
-
-
-def _unrated(nubars) -> str:
-    """The message of a search with flows where no physical mode converged."""
-    return "no physical mode at nubar " + ", ".join(f"{n:.5g}" for n in nubars)
 
 
 def _plain(value):

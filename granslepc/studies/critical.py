@@ -427,6 +427,13 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
     return Critical(h, points, marginal, verdict, (lo, hi), skipped, jumps)
 
 
+def unrated_text(unrated) -> str:
+    """'no physical mode at nubar a, b' for a search's unrated flows: nubar values, or (nubar, theta_deg) pairs
+    (then each with its inclination)."""
+    return "no physical mode at nubar " + ", ".join(
+        f"{u[0]:.5g} (theta {u[1]:.4f} deg)" if isinstance(u, (tuple, list)) else f"{u:.5g}" for u in unrated)
+
+
 class _Unrated(RuntimeError):
     """A flow of the root finder where no physical mode gives G."""
 

@@ -213,8 +213,7 @@ def onset(material: Material, h: float, problem: Problem = Problem(), nev: int =
              "steady_theta_deg": steady, "unrated": tuple(sorted(set(unrated)))}
     below = [u for u in extra["unrated"] if best is None or u[1] <= best[0]]
     if below:
-        log.warning("h = %g: no physical mode at nubar %s (theta %s deg)%s: the onset is not established", h,
-                    ", ".join(f"{n:.5g}" for n, _ in below), ", ".join(f"{t:.4f}" for _, t in below),
+        log.warning("h = %g: %s%s: the onset is not established", h, critical.unrated_text(below),
                     f", below the lowest unstable theta found, {best[0]:.6f} deg" if best else "")
     if best is None:
         return Onset.none(h, "unresolved" if below else "stable" if rated else "no physical mode", **extra)
