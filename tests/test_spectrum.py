@@ -8,7 +8,7 @@ from conftest import POINT_B, PROPAGATING, STATIONARY, flow
 from granslepc.errors import InputError
 from granslepc.numerics import eigensolvers
 from granslepc.settings import Settings
-from granslepc.stability import confirmation, domain, levels, scout, spectrum
+from granslepc.stability import confirmation, domain, eigenfunctions, levels, scout, spectrum
 from granslepc.stability.problem import StabilityProblem
 
 THIN = (18.613039587195143, 0.21857469557225992)   # h 5, nubar 0.2 (inverse map from the guess 18.6, 0.21)
@@ -121,6 +121,21 @@ def test_an_eigenvalue_found_twice_within_its_error_is_one_mode():
     assert levels.distinct(level, [("unresolved", 8e-7)] * 3, [0, 1, 2]) == [0, 2]
     assert levels.distinct(level, [("physical", 1e-8)] * 3, [0, 1, 2]) == [0, 1, 2]
     assert levels.distinct(level, [("unresolved", 8e-7)] * 3, [1, 0]) == [1]
+
+
+def test_eigenfunction_correlation_across_and_on_one_grid():
+    """eigenfunctions.correlation: a smooth field and its samples on a coarser grid correlate to 1 (the spline's
+    error), a field against one orthogonal to it to 0; on one grid it is |<a, b>| / (|a| |b|) of the values."""
+    fine, coarse = np.linspace(0.0, 2 * np.pi, 801), np.linspace(0.0, 2 * np.pi, 203)   # not nested
+    shape = lambda z: np.array([np.exp(-z) * (1 + 1j), np.sin(z), np.cos(3 * z) * 1j])   # noqa: E731
+    assert eigenfunctions.correlation(fine, shape(fine), coarse, shape(coarse)) == pytest.approx(1.0, abs=1e-12)
+    odd = lambda z: np.array([0 * z, np.sin(2 * z), 0 * z])   # noqa: E731  (orthogonal on the uniform grid)
+    assert eigenfunctions.correlation(fine, odd(fine), coarse, shape(coarse)) < 1e-9
+    rng = np.random.default_rng(1)
+    a, b = (rng.normal(size=(5, 40)) + 1j * rng.normal(size=(5, 40)) for _ in range(2))
+    z = np.sort(rng.uniform(0.0, 1.0, 40))
+    assert eigenfunctions.correlation(z, a, z, b) == pytest.approx(
+        abs(np.vdot(a, b)) / (np.linalg.norm(a) * np.linalg.norm(b)), rel=1e-14)
 
 
 @pytest.mark.parametrize("k", [1.0, 5.0])

@@ -33,8 +33,12 @@ def normalised(X):
 
 
 def correlation(fine_z, fine, coarse_z, coarse):
-    """|<a, b>| / (|a| |b|) of two eigenfunctions on the coarse grid."""
-    parts = CubicSpline(fine_z, np.concatenate([fine.real, fine.imag]), axis=1)(coarse_z)   # one spline, all fields
-    a = (parts[:len(fine)] + 1j * parts[len(fine):]).ravel()
+    """|<a, b>| / (|a| |b|) of two eigenfunctions on the coarse grid (fine interpolated to it unless the grids
+    are one)."""
+    if np.array_equal(fine_z, coarse_z):
+        a = fine.ravel()
+    else:
+        parts = CubicSpline(fine_z, np.concatenate([fine.real, fine.imag]), axis=1)(coarse_z)   # one spline, all fields
+        a = (parts[:len(fine)] + 1j * parts[len(fine):]).ravel()
     b = coarse.ravel()
     return abs(np.vdot(a, b)) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
