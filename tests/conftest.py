@@ -157,8 +157,8 @@ sigma_tol = 1e-7
 def synthetic_line(monkeypatch, growth, local=True):
     """critical.along_thickness on a synthetic G(nubar) = growth(nubar) over the domain (0.02, 0.4): flows are
     namespaces, every scanned relation has its maximum at k 0.2 with Im sigma 0.05, the local k-maximisations
-    return the same (None where local is False: the whole relation instead); a jumping mode followed through a
-    jump is gone (critical._followed)."""
+    return the same, inside their windows (None where local is False: no physical mode, the whole relation
+    instead); a jumping mode followed through a jump is gone (critical._followed)."""
     import types
 
     from granslepc.studies import critical
@@ -175,7 +175,7 @@ def synthetic_line(monkeypatch, growth, local=True):
     monkeypatch.setattr(critical, "_scan", lambda flow, problem, nev, settings, comm:
                         (0.2, complex(growth(flow.nubar), 0.05), "physical", False, []))
     monkeypatch.setattr(critical, "_local", lambda flow, start, problem, nev, settings, comm, xatol:
-                        (0.2, complex(growth(flow.nubar), 0.05), "physical", []) if local else None)
+                        (0.2, complex(growth(flow.nubar), 0.05), "physical", [], True) if local else None)
 
 
 def drifting_line(monkeypatch):
@@ -193,7 +193,7 @@ def drifting_line(monkeypatch):
     monkeypatch.setattr(critical, "_scan", lambda flow, problem, nev, settings, comm:
                         (0.2, complex(growth(flow.nubar), 0.05), "physical", flow.nubar > 0.05, []))
     monkeypatch.setattr(critical, "_local", lambda flow, start, problem, nev, settings, comm, xatol:
-                        (1.01 * start[0], complex(growth(flow.nubar), 0.05), "physical", []))
+                        (1.01 * start[0], complex(growth(flow.nubar), 0.05), "physical", [], True))
     step = critical.REPRODUCE_STEP
     monkeypatch.setattr(critical, "reproduced", lambda material, h, nubar, flow, k, sigma, problem, nev, settings,
                         comm: (growth(nubar - step), growth(nubar + step)))

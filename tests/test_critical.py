@@ -216,6 +216,43 @@ def test_beside_a_flow_whose_maximum_is_at_the_end_of_the_k_range_the_root_finde
             assert len(relations) == 5 + len(evaluated) and not ends
 
 
+def test_where_the_searches_rise_to_their_bounds_above_the_long_wave_end_the_whole_relation_rates_the_flow(
+        monkeypatch):
+    """As at h 16 near the dilute margin (0.0604, k_c 0.071): below a smooth zero of G at 0.1 the relation's
+    maximum lies at the long-wave end (k 0.02, Re sigma -0.001), above it at an interior k; the root finder's
+    bounded k-searches from the unstable side's k end on their bounds with Re sigma just below the interior
+    maximum. Where that is above the long-wave end's value the flow is rated by its whole relation (not at the
+    end, which would put G at -0.001 on both sides of the zero: a jump), and the margin lies at the zero;
+    where it is below, at the end (one continued spectrum)."""
+    def interior(nubar):
+        return 0.5 * (nubar - 0.1)
+
+    synthetic_line(monkeypatch, interior)
+    relations, ends = [], []
+
+    def scan(flow, problem, nev, settings, comm):
+        relations.append(flow.nubar)
+        edge = interior(flow.nubar) < -0.001
+        return (0.02, complex(-0.001, 0.01), "physical", True, []) if edge else \
+            (0.2, complex(interior(flow.nubar), 0.05), "physical", False, [])
+
+    def edge(flow, start, problem, nev, settings, comm):
+        ends.append(flow.nubar)
+        return start[0], complex(-0.001, 0.01), "physical", []
+    monkeypatch.setattr(critical, "_scan", scan)
+    monkeypatch.setattr(critical, "_edge", edge)
+    monkeypatch.setattr(critical, "_local", lambda flow, start, problem, nev, settings, comm, xatol: (
+        start[0] * math.exp(-critical.K_WINDOW), complex(interior(flow.nubar) - 1e-4, 0.05), "physical", [], False))
+    step = critical.REPRODUCE_STEP
+    monkeypatch.setattr(critical, "reproduced", lambda *args: (interior(args[2] - step), interior(args[2] + step)))
+    c = critical.along_thickness(Material(), 10.0, n_scan=5)
+    assert not c.jumps and len(c.marginal) == 1, (c.jumps, c.marginal)
+    assert c.marginal[0].nubar == pytest.approx(0.1, abs=critical.NUBAR_TOL) and c.marginal[0].k_c == 0.2
+    evaluated = [p for p in c.points if p.nubar not in relations[:5]]   # the root finder's flows
+    assert evaluated and all((p.nubar in relations[5:]) == (interior(p.nubar) - 1e-4 > -0.001) for p in evaluated)
+    assert any(p.at_edge and p.nubar in ends for p in evaluated)   # rated at the end where the searches reach less
+
+
 def test_the_critical_command_reports_each_margin(monkeypatch, capsys):
     """`granslepc critical` on a synthetic G(nubar) with a smooth zero at 0.1 (k 0.2, Im sigma 0.05): --json
     holds the margin's summary, its keys in order; the text report gives the same margin."""

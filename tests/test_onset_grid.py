@@ -46,7 +46,7 @@ def synthetic(monkeypatch):
     monkeypatch.setattr(critical, "_followed", lambda flow, k, sigma, problem, settings, comm:
                         {"nubar": flow.nubar, "kind": "none"})
     monkeypatch.setattr(critical, "_scan", lambda flow, *a: (*relation(flow), False, []))
-    monkeypatch.setattr(critical, "_local", lambda flow, *a, **kw: (*relation(flow), []))
+    monkeypatch.setattr(critical, "_local", lambda flow, *a, **kw: (*relation(flow), [], True))
     step = critical.REPRODUCE_STEP
     monkeypatch.setattr(critical, "reproduced", lambda material, h, nubar, flow, k, sigma, problem, nev, settings,
                         comm: (growth(nubar - step, material.e), growth(nubar + step, material.e)))

@@ -12,7 +12,10 @@ K_WINDOW of the k of the nearest point on either side among the scanned flows an
 evaluations of that sign change (the larger maximum counts). Where both searches end on their bounds, the flow
 is rated at the k of the nearest point on either side whose maximum lies at an end of the k range (the stable
 side of a dilute margin, whose maximum lies at the long-wave end: one spectrum continued from it, where a whole
-relation cost ~270 solves and ~30 scouts), and by its whole relation only where there is no such point. No
+relation cost ~270 solves and ~30 scouts) if Re sigma there is at least what the searches reached on their
+bounds, and by its whole relation otherwise (the maximum then lies beyond a search's window but not at the
+end: at h 16 near the dilute margin 0.0604 the searches from k 0.18 rose to their bound at k 0.12 while the
+long-wave end, k 0.0125, was stable) or where there is no such point. No
 result depends on the order in which the sign changes are settled or on the ranks.
 Only physical modes count: a flow where none is found has no G (a scanned one is left out of the sign changes;
 where the root finder meets one, the crossing is recorded among the jumps with the reason, not as a marginal
@@ -145,16 +148,17 @@ def _scan(flow, problem, nev, settings, comm):
 
 
 def _local(flow, start, problem, nev, settings, comm, xatol):
-    """(k, sigma, kind, modes) of the maximum of Re sigma over log k within K_WINDOW of start = (k, modes),
-    each evaluation continued from the nearest one; None where it ends on a bound (not a local maximum)."""
+    """(k, sigma, kind, modes, interior) of the maximum of Re sigma over log k within K_WINDOW of start = (k,
+    modes), each evaluation continued from the nearest one; interior False where it ends on a bound (no local
+    maximum: Re sigma still rises beyond it); None where there is no physical mode."""
     k0, modes0 = start
     bounds = (math.log(k0) - K_WINDOW, math.log(k0) + K_WINDOW)
     log_k, modes = dispersion.maximise(flow, bounds, {math.log(k0): modes0}, problem, nev, xatol, min_kept=1,
                                        settings=settings, comm=comm)
     mode = dispersion.leading(modes)
-    if mode is None or min(log_k - bounds[0], bounds[1] - log_k) <= 10 * xatol:
+    if mode is None:
         return None
-    return math.exp(log_k), mode.sigma, mode.kind, modes
+    return math.exp(log_k), mode.sigma, mode.kind, modes, min(log_k - bounds[0], bounds[1] - log_k) > 10 * xatol
 
 
 def _edge(flow, start, problem, nev, settings, comm):
@@ -336,11 +340,18 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
         if known.nubar == nubar:   # brentq starts at the scanned ends
             return known
         flow, jacobian = inverse.from_neighbour(material, h, nubar, known.flow, known.jacobian)
-        found = [_local(flow, (p.k, p.modes), problem, nev, settings, own, K_SCAN_TOL) for p in _starts(pool, nubar)]
-        local, at_edge = max((r for r in found if r is not None), key=lambda r: r[1].real, default=None), False
-        if local is None:   # the maximum at the end of the k range where a neighbour's lies, if one's does
+        found = [r for r in (_local(flow, (p.k, p.modes), problem, nev, settings, own, K_SCAN_TOL)
+                             for p in _starts(pool, nubar)) if r is not None]
+        local, at_edge = max((r[:4] for r in found if r[4]), key=lambda r: r[1].real, default=None), False
+        if local is None:   # the maximum at the end of the k range where a neighbour's lies, if one's does and
+            # Re sigma there is not below what the searches reached on their bounds (else the whole relation)
             ends = [_edge(flow, (p.k, p.modes), problem, nev, settings, own) for p in _edges(pool, nubar)]
             local, at_edge = max((r for r in ends if r is not None), key=lambda r: r[1].real, default=None), True
+            reached = max((r[1].real for r in found), default=-math.inf)
+            if local is not None and local[1].real < reached:
+                log.info("h = %g, nubar = %.6f: Re sigma %.4g at the end of the k range, below the %.4g reached on "
+                         "a search's bound: the whole relation", h, nubar, local[1].real, reached)
+                local = None
         if local is not None:
             k, sigma, kind, modes = local
             point = Point(nubar, flow, jacobian, k, sigma, kind, at_edge, modes)
@@ -387,8 +398,8 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
             jump = None if margin is not None else {"nubar": root, "below": below.growth, "above": above.growth}
             return margin, jump, new
         polished = _local(p.flow, (p.k, p.modes), problem, nev, settings, own, dispersion.K_RTOL)
-        if polished is not None:   # a copy: a scanned Point is shared by the sign changes on either side
-            p = dataclasses.replace(p, **dict(zip(("k", "sigma", "kind", "modes"), polished)))
+        if polished is not None and polished[4]:   # a copy: a scanned Point is shared by the sign changes on either side
+            p = dataclasses.replace(p, **dict(zip(("k", "sigma", "kind", "modes"), polished[:4])))
         stable_side = "below" if b.growth > 0 else "above"
         growths = reproduced(material, h, root, p.flow, p.k, p.sigma, problem, nev, settings, own)
         if not (crossing(growths) and (growths[0] < 0) == (stable_side == "below")):
