@@ -158,10 +158,10 @@ def synthetic_line(monkeypatch, growth, local=True):
     """critical.along_thickness on a synthetic G(nubar) = growth(nubar) over the domain (0.02, 0.4): flows are
     namespaces, every scanned relation has its maximum at k 0.2 with Im sigma 0.05, the local k-maximisations
     return the same, inside their windows (None where local is False: no physical mode, the whole relation
-    instead); a jumping mode followed through a jump is gone (critical._followed)."""
+    instead); a jumping mode followed through a jump is gone (jump.followed)."""
     import types
 
-    from granslepc.studies import critical
+    from granslepc.studies import critical, jump
 
     def fake_flow(nubar):
         return types.SimpleNamespace(theta_deg=20.0, nu_wall=0.1, u_slip=1.0, h=10.0, nubar=nubar)
@@ -170,7 +170,7 @@ def synthetic_line(monkeypatch, growth, local=True):
     monkeypatch.setattr(critical.inverse, "from_table", lambda material, h, nubar: (fake_flow(nubar), None))
     monkeypatch.setattr(critical.inverse, "continued",
                         lambda material, h, nubar, guess, jacobian=None: (fake_flow(nubar), None))
-    monkeypatch.setattr(critical, "_followed", lambda flow, k, sigma, problem, settings, comm:
+    monkeypatch.setattr(jump, "followed", lambda flow, k, sigma, problem, settings, comm:
                         {"nubar": flow.nubar, "kind": "none"})   # a jumping mode is lost beyond the jump
     monkeypatch.setattr(critical, "_scan", lambda flow, problem, nev, settings, comm:
                         (0.2, complex(growth(flow.nubar), 0.05), "physical", False, []))

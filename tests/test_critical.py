@@ -10,7 +10,7 @@ from granslepc.cli import commands
 from granslepc.flows import guesses, inverse
 from granslepc.physics.model import Material
 from granslepc.settings import Settings
-from granslepc.studies import critical, dispersion, marginal_curve
+from granslepc.studies import critical, dispersion, jump, marginal_curve
 from granslepc.studies.margin import STATIONARY
 
 SETTINGS = Settings(n=300, sigma_tol=1e-4)   # relative to max(|sigma|, 0.01): 1e-6 absolute at least
@@ -294,7 +294,7 @@ def _through(monkeypatch, followed, im=0.0):
     def point(flow, k, sigma, problem, settings, comm):
         kind, re = followed(flow.nubar)
         return {"nubar": flow.nubar, "re": re, "im": im, "kind": kind, "error": 1e-9, "n": 900, "outside": 0.1}
-    monkeypatch.setattr(critical, "_followed", point)
+    monkeypatch.setattr(jump, "followed", point)
     return critical.along_thickness(Material(), 10.0, n_scan=5)
 
 
@@ -309,7 +309,7 @@ def test_a_jumping_mode_that_merges_into_the_continuum_is_a_margin_of_kind_conti
     assert 0.3 - critical.NUBAR_TOL <= m.nubar <= m.through[-1]["nubar"] and m.k_c == 0.2
     assert [p["kind"] for p in m.through] == ["physical", "physical", "continuum"]
     assert m.growth_below == 0.004 and m.growth_above == -1e-4
-    assert m.through[-1]["nubar"] - m.nubar == pytest.approx(critical.THROUGH[2], abs=critical.NUBAR_TOL)
+    assert m.through[-1]["nubar"] - m.nubar == pytest.approx(jump.THROUGH[2], abs=critical.NUBAR_TOL)
     for stays, im in ((lambda nubar: ("physical", 0.004), 0.0),
                       (lambda nubar: ("physical", 0.004) if nubar <= 0.3 else ("continuum", -1e-4), 0.05)):
         c = _through(monkeypatch, stays, im)   # physical throughout; or |sigma| = 0.05 >= MERGE: not at 0
@@ -334,10 +334,10 @@ def test_the_stationary_mode_of_h_12_8_ends_in_the_continuum_near_nubar_0_2764(i
     continuum is found: a margin of kind continuum, where Re sigma extrapolates to 0, within the followed flows."""
     settings, problem = Settings(sigma_tol=1e-6), dispersion.Problem(real=is_real)
     flow = inverse.solve(Material(), 12.8, 0.2756)
-    start = critical._followed(flow, 0.25, 0.0017, problem, settings, None)
-    assert start["kind"] == "physical" and 0 < start["re"] < critical.MERGE and start["im"] < STATIONARY
+    start = jump.followed(flow, 0.25, 0.0017, problem, settings, None)
+    assert start["kind"] == "physical" and 0 < start["re"] < jump.MERGE and start["im"] < STATIONARY
     end = critical.Point(0.2756, flow, None, 0.25, complex(start["re"], 0.0), "physical", False, [])
-    m = critical._through_jump(Material(), 12.8, 0.2756, end, 1.0, False, problem, settings, None)
+    m = jump.through(Material(), 12.8, 0.2756, end, 1.0, False, problem, settings, None)
     kinds = [p["kind"] for p in m.through]
     assert m.kind == "continuum" and kinds == ["physical"] * 3 + ["continuum"]
     growth = [p["re"] for p in m.through[:3]]

@@ -16,7 +16,7 @@ from granslepc.flows import guesses
 from granslepc.jobs import runner, spec
 from granslepc.physics.closures import CLOSURES
 from granslepc.physics.model import Material
-from granslepc.studies import critical
+from granslepc.studies import critical, jump
 
 GRID = "[onset]\nh = [9.0, 10.0]\n[onset.materials]\ne = [0.5, 0.6, 0.8]\nclosure = [\"lun-table1\", \"lun\"]\n"
 
@@ -43,7 +43,7 @@ def synthetic(monkeypatch):
     monkeypatch.setattr(critical.inverse, "from_table", lambda material, h, nubar: (fake_flow(material, nubar), None))
     monkeypatch.setattr(critical.inverse, "continued",
                         lambda material, h, nubar, guess, jacobian=None: (fake_flow(material, nubar), None))
-    monkeypatch.setattr(critical, "_followed", lambda flow, k, sigma, problem, settings, comm:
+    monkeypatch.setattr(jump, "followed", lambda flow, k, sigma, problem, settings, comm:
                         {"nubar": flow.nubar, "kind": "none"})
     monkeypatch.setattr(critical, "_scan", lambda flow, *a: (*relation(flow), False, []))
     monkeypatch.setattr(critical, "_local", lambda flow, *a, **kw: (*relation(flow), [], True))

@@ -42,10 +42,10 @@ from ..flows.baseflow import BaseFlow, NoSteadyFlow
 from ..numerics import petsc
 from ..physics.model import Material
 from ..settings import DEFAULT, Settings
-from ..stability import spectrum
 from . import dispersion
 from .dispersion import Problem
-from .margin import Margin
+from . import jump
+from .margin import Margin, same_mode
 
 log = logging.getLogger(__name__)
 
@@ -59,14 +59,9 @@ N_SCAN = 8
 NUBAR_WINDOW = (0.0, 0.4)              # the paper's figure 4
 JUMP = 1e-3                            # |G| beside a "root" above this: G jumps there (a mode lost), no crossing
 REPRODUCE_STEP = 1e-3                  # a margin is checked by fresh spectra at nubar_c -+ this, k_c (reproduced)
-SAME_MODE = 0.1                        # ... on each side the physical mode within this of sigma_c (relative)
 DOMAIN_BAND = 1.25                     # table flows within this factor of h bound the scanned nubar range
-THROUGH = (-1e-3, 0.0, 1e-4, 1e-3)     # offsets from a jump (towards the side where its mode is lost) at which
-                                       # that mode is followed at its k (_through)
 INSET = 0.01                           # the scan's ends inset by this fraction of the nubar range (the lower
                                        # end comes from an interpolated table)
-MERGE = 0.02                           # |sigma| of its last physical point below which a mode that turns into
-                                       # the continuum merges into it at sigma -> 0 (a margin of kind continuum)
 
 
 @dataclasses.dataclass
@@ -171,8 +166,7 @@ def _edge(flow, start, problem, nev, settings, comm):
 
 
 def reproduced(material, h, nubar, flow, k, sigma, problem, nev, settings, comm) -> tuple:
-    """(growth below, growth above): Re sigma of the physical mode nearest sigma (within SAME_MODE max(|sigma|,
-    0.05)) in fresh scouted spectra (dispersion.modes_at, no continuation) at k of the flows nubar -+
+    """(growth below, growth above): Re sigma of the physical mode nearest sigma (margin.same_mode) in fresh scouted spectra (dispersion.modes_at, no continuation) at k of the flows nubar -+
     REPRODUCE_STEP (continued from the margin's flow); NaN where there is no such mode or flow. A margin counts
     only where the two have opposite signs: the mode finder alone reproduces the crossing of the same mode."""
     out = []
@@ -185,84 +179,8 @@ def reproduced(material, h, nubar, flow, k, sigma, problem, nev, settings, comm)
         modes = [m for m in dispersion.modes_at(near_flow, k, problem, nev, settings=settings, comm=comm)
                  if m.physical]
         same = min(modes, key=lambda m: abs(m.sigma - sigma), default=None)
-        close = same is not None and abs(same.sigma - sigma) <= SAME_MODE * max(abs(sigma), 0.05)
-        out.append(same.sigma.real if close else math.nan)
+        out.append(same.sigma.real if same is not None and same_mode(same.sigma, sigma) else math.nan)
     return tuple(out)
-
-
-def _followed(flow, k, sigma, problem, settings, comm) -> dict:
-    """The eigenvalue nearest sigma (within SAME_MODE max(|sigma|, 0.05); a physical or unresolved mode before
-    a rejected one) of a spectrum refining sigma (with the scout's candidates right of it) at k of `flow`:
-    {nubar, re, im, kind, error, n, outside} (outside: the share of the eigenfunction's velocity norm above the
-    flow's thickness h, for a physical or unresolved mode; its growth as the mode delocalises), or
-    {nubar, kind: "none"} where there is none."""
-    result = spectrum.compute(problem.at(flow, k), 1, settings, near=[sigma], rescout=True, comm=comm)
-    near = [[m for m in ms if abs(m.sigma - sigma) <= SAME_MODE * max(abs(sigma), 0.05)]
-            for ms in (result.modes, result.rejected)]   # a mode before an image of the continuum
-    found = min(near[0] or near[1], key=lambda m: abs(m.sigma - sigma), default=None)
-    if found is None:
-        return {"nubar": flow.nubar, "kind": "none"}
-    record = {"nubar": flow.nubar, "re": found.sigma.real, "im": abs(found.sigma.imag), "kind": found.kind,
-              "error": found.error, "n": found.n}
-    if found.fields is not None:
-        z = result.disc.z
-        weight = np.sum(np.abs(found.fields[1:4]) ** 2, axis=0)
-        cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (weight[1:] + weight[:-1]) * np.diff(z))])
-        record["outside"] = float(1.0 - np.interp(flow.h, z, cumulative) / cumulative[-1])
-    if found.evidence:
-        record["walk"] = [[int(n), s.real, abs(s.imag)] for n, s in found.evidence]
-    return record
-
-
-def _through_jump(material, h, root, end, side, unstable_above, problem, settings, comm):
-    """The margin where G jumps at `root`, or None: the mode of `end` (the evaluation beside the jump with the
-    smaller |G|) followed at its k through the flows root + side THROUGH (side +-1: towards the side where the
-    search lost it; each refining the last value, each flow continued from the last). A margin of kind "continuum"
-    where the mode's last physical point has |sigma| < MERGE and the next one is an image of the continuum or gone
-    (the mode merges into the continuous spectrum at sigma -> 0, at the nubar where Re sigma extrapolated from its
-    last two physical points reaches 0, within the followed points; Im sigma its last; "through" holds the followed
-    points: sigma, kind, error, n, the share of the eigenfunction above h, a continuum image's walk in n). A mode
-    physical at two followed flows with opposite signs is an isolated crossing: a margin of the usual kind at the
-    zero of Re sigma interpolated linearly between them (k_c the k of `end`). Otherwise None: the search's jump
-    stands."""
-    flow, sigma, through = end.flow, end.sigma, []
-    for offset in THROUGH:
-        try:
-            flow, _ = inverse.continued(material, h, root + side * offset, flow)
-        except NoSteadyFlow:
-            break
-        point = _followed(flow, end.k, sigma, problem, settings, comm)
-        through.append(point)
-        log.info("h = %g, nubar = %.6f, k = %.5g: the jumping mode is %s%s", h, point["nubar"], end.k,
-                 point["kind"], f" at {point['re']:.6g} {point['im']:+.6g}i" if "re" in point else "")
-        if point["kind"] not in ("physical", "unresolved"):
-            break
-        sigma = complex(point["re"], point["im"])
-    stable_side = "below" if unstable_above else "above"
-    for a, b in zip(through, through[1:]):
-        if a["kind"] == b["kind"] == "physical" and a["re"] * b["re"] < 0:   # an isolated crossing: a margin
-            nubar = a["nubar"] - a["re"] * (b["nubar"] - a["nubar"]) / (b["re"] - a["re"])
-            flow, _ = inverse.continued(material, h, nubar, end.flow)
-            sigma = complex(a["re"] + (b["re"] - a["re"]) * (nubar - a["nubar"]) / (b["nubar"] - a["nubar"]), a["im"])
-            below, above = sorted((a, b), key=lambda q: q["nubar"])
-            return Margin.of(nubar, flow, end.k, sigma, stable_side=stable_side, growth_below=below["re"],
-                             growth_above=above["re"], through=tuple(through))
-    physical = [p for p in through if p["kind"] == "physical"]
-    if not physical or through[-1]["kind"] not in ("continuum", "none") or \
-            abs(complex(physical[-1]["re"], physical[-1]["im"])) >= MERGE:
-        return None
-    last, first = physical[-1], through[-1]
-    nubar = last["nubar"]   # where Re sigma reaches 0: extrapolated from the last two physical points, if any
-    if len(physical) > 1 and physical[-2]["re"] != last["re"]:
-        reach = last["nubar"] - last["re"] * (last["nubar"] - physical[-2]["nubar"]) / (last["re"] - physical[-2]["re"])
-        nubar = float(np.clip(reach, *sorted((last["nubar"], first["nubar"]))))
-    log.warning("h = %g: near nubar %.5f the mode of G %.4g merges into the continuum (sigma %.4g %+.4gi at %.5f, "
-                "then %s at %.5f): a margin of kind continuum", h, nubar, end.growth, last["re"], last["im"],
-                last["nubar"], first["kind"], first["nubar"])
-    flow, _ = inverse.continued(material, h, nubar, end.flow)
-    growths = sorted([(last["nubar"], last["re"]), (first["nubar"], first.get("re", math.nan))])
-    return Margin.of(nubar, flow, end.k, complex(0.0, last["im"]), "continuum", stable_side=stable_side,
-                     growth_below=growths[0][1], growth_above=growths[1][1], through=tuple(through))
 
 
 def crossing(growths) -> bool:
@@ -382,21 +300,20 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
             root = brentq(lambda x: _rated(evaluate(x, pool)), a.nubar, b.nubar, xtol=NUBAR_TOL)
         except _Unrated as exc:
             log.warning("h = %g: no marginal point between nubar %.5f and %.5f: %s", h, a.nubar, b.nubar, exc)
-            jump = {"nubar": exc.nubar, "below": a.growth, "above": b.growth, "reason": str(exc)}
-            return None, jump, pool[len(scan):]
+            return None, {"nubar": exc.nubar, "below": a.growth, "above": b.growth, "reason": str(exc)}, pool[len(scan):]
         new = pool[len(scan):]
         p = min((q for q in pool if math.isfinite(q.growth)), key=lambda q: abs(q.nubar - root))
         if abs(p.growth) > JUMP:   # at a smooth zero |G| ~ |G'| NUBAR_TOL at the nearest evaluation
             below = max((q for q in pool if q.nubar <= root), key=lambda q: q.nubar)
             above = min((q for q in pool if q.nubar > root), key=lambda q: q.nubar, default=below)
             end = min((below, above), key=lambda q: abs(q.growth))   # the mode that ends at the jump
-            margin = _through_jump(material, h, root, end, 1.0 if end is below else -1.0, b.growth > 0, problem,
-                                   settings, own)
+            margin = jump.through(material, h, root, end, 1.0 if end is below else -1.0, b.growth > 0, problem,
+                                  settings, own)
             if margin is None:
                 log.warning("h = %g: G jumps from %.4g to %.4g across nubar = %.5f: the rightmost mode changes "
                             "branch, no marginal point", h, below.growth, above.growth, root)
-            jump = None if margin is not None else {"nubar": root, "below": below.growth, "above": above.growth}
-            return margin, jump, new
+            lost = None if margin is not None else {"nubar": root, "below": below.growth, "above": above.growth}
+            return margin, lost, new
         polished = _local(p.flow, (p.k, p.modes), problem, nev, settings, own, dispersion.K_RTOL)
         if polished is not None and polished[4]:   # a copy: a scanned Point is shared by the sign changes on either side
             p = dataclasses.replace(p, **dict(zip(("k", "sigma", "kind", "modes"), polished[:4])))
@@ -421,7 +338,7 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
     changes = [(a, b) for a, b in zip(rated, rated[1:]) if (a.growth > 0) != (b.growth > 0)]
     settled = parallel.handed(settle, changes, dealt, costs=[_cost(*pair) for pair in changes])
     marginal = [margin for margin, _, _ in settled if margin is not None]
-    jumps = [jump for _, jump, _ in settled if jump is not None]
+    jumps = [lost for _, lost, _ in settled if lost is not None]
     merged = {p.nubar: p for p in scan}   # a polished Point replaces its scanned copy
     merged.update((p.nubar, p) for _, _, new in settled for p in new)
     points = sorted(merged.values(), key=lambda p: p.nubar)

@@ -7,6 +7,14 @@ import math
 
 MARGIN_KINDS = ("propagating", "stationary", "continuum")   # a margin's kind, flagged 0, 1, 2 in sweep files
 STATIONARY = 1e-6                      # |Im sigma| below which a marginal mode is stationary
+SAME_MODE = 0.1                        # a mode within this of sigma (relative to max(|sigma|, 0.05)) is sigma's
+                                       # beside a margin or a jump
+
+
+def same_mode(other: complex, sigma: complex) -> bool:
+    """Whether the eigenvalue `other` is within SAME_MODE max(|sigma|, 0.05) of sigma: sigma's mode at a nearby
+    flow."""
+    return abs(other - sigma) <= SAME_MODE * max(abs(sigma), 0.05)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -14,7 +22,7 @@ class Margin:
     """A marginal point: the flow (nubar, theta_deg, nu_wall) where the mode of k_c, sigma (Re sigma ~ 0),
     crosses Re sigma = 0; kind one of MARGIN_KINDS; the evidence where known: the side of the stable flows
     ("below" or "above" nubar), Re sigma of the mode on either side (fresh spectra at nubar -+ REPRODUCE_STEP,
-    or the followed points) and `through`, the points of a mode followed through a jump of G (_followed)."""
+    or the followed points) and `through`, the points of a mode followed through a jump of G (jump.followed)."""
 
     nubar: float
     theta_deg: float

@@ -40,13 +40,12 @@ from granslepc.physics.model import Material
 from granslepc.settings import DEFAULT
 from granslepc.stability import spectrum
 from granslepc.stability.problem import StabilityProblem
-from granslepc.studies import critical, dispersion, onset
+from granslepc.studies import critical, dispersion, jump, onset
 
 threads.limit(1)
 COMM = petsc.import_petsc()[0].COMM_WORLD
 SIZE = COMM.getSize()
 
-STAGES = {"_scan": "scan", "maximise": "k-max", "_through_jump": "through", "reproduced": "reproduce"}
 tally = collections.defaultdict(lambda: [0, 0.0, 0.0])   # (stage, what, kind) -> [count, sum (n/1000)^1.5, s]
 stack, open_solves = [], []
 VERBOSE = bool(os.environ.get("SOLVES_VERBOSE"))   # one line per spectrum: its modes, rejections and solves
@@ -125,8 +124,9 @@ def install():
     eigensolvers.solve_sparse = counted_sparse(eigensolvers.solve_sparse)
     eigensolvers.solve_dense = counted_dense(eigensolvers.solve_dense)
     spectrum.compute = counted_compute(spectrum.compute)
-    for name, label in (("_scan", "scan"), ("reproduced", "reproduce"), ("_through_jump", "through")):
-        wrap(critical, name, label)
+    for module, name, label in ((critical, "_scan", "scan"), (critical, "reproduced", "reproduce"),
+                                (jump, "through", "through")):
+        wrap(module, name, label)
     wrap(critical, "_local")
     wrap(dispersion, "maximise", "k-max")
 
