@@ -1,5 +1,7 @@
 """Eigenvalues against physics: the rightmost isolated modes of stable and unstable flows, two discretizations,
 convergence, domain insensitivity, the continuous spectrum, the paper's cases."""
+import warnings
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -87,6 +89,17 @@ def test_the_scouts_eigenvalues_by_the_shifted_and_inverted_pencil_are_those_of_
     for ours, theirs in (finite, finite[::-1]):
         worst = max(np.min(np.abs(theirs - s)) / max(abs(s), 1e-2) for s in ours)
         assert worst < 1e-9, worst
+
+
+def test_the_pencil_s_infinite_eigenvalues_come_out_without_a_warning():
+    """A nearly singular B (mu ~ 1e-320 in (A - shift B)^-1 B) gives an infinite sigma, not an overflow warning in
+    a job's log; the finite eigenvalue is the pencil's, 2, to rounding."""
+    A, B = np.diag([2.0, 1.0]), np.diag([1.0, 1e-320])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sigma = eigensolvers.pencil_values(A, B)
+    finite = sigma[np.abs(sigma) < eigensolvers.MAX_ABS]
+    assert len(finite) == 1 and abs(finite[0] - 2.0) < 1e-14 and not np.all(np.isfinite(sigma))
 
 
 def test_a_setup_keeps_its_last_matrices_only_and_reassembles_the_same():

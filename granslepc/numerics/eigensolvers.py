@@ -93,7 +93,7 @@ def pencil_values(A: np.ndarray, B: np.ndarray, shift: float = DENSE_SHIFT) -> n
     if not np.all(np.isfinite(M)):
         return scipy.linalg.eigvals(A, B)
     mu = scipy.linalg.eigvals(M, overwrite_a=True, check_finite=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # mu ~ 0: the infinite ones
         return shift + 1.0 / mu
 
 
