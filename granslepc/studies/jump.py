@@ -28,7 +28,8 @@ def followed(flow, k, sigma, problem, settings, comm) -> dict:
     flow's thickness h, for a physical or unresolved mode; its growth as the mode delocalises), or
     {nubar, kind: "none"} where there is none."""
     result = spectrum.compute(problem.at(flow, k), 1, settings, near=[sigma], rescout=True, comm=comm)
-    near = [[m for m in ms if same_mode(m.sigma, sigma)] for ms in (result.modes, result.rejected)]   # a mode before an image of the continuum
+    # a mode before an image of the continuum
+    near = [[m for m in ms if same_mode(m.sigma, sigma)] for ms in (result.modes, result.rejected)]
     found = min(near[0] or near[1], key=lambda m: abs(m.sigma - sigma), default=None)
     if found is None:
         return {"nubar": flow.nubar, "kind": "none"}
