@@ -1,5 +1,6 @@
 """Batch sweeps: job files refused with the key named; results equal the single-flow dispersion relation;
 xarray opens the file; a 2-rank job killed with SIGKILL and resumed equals an uninterrupted serial run."""
+import glob
 import json
 import os
 import signal
@@ -42,10 +43,31 @@ JOB = point_b_job([POINT_B[0]])
     ("[marginal]\nstart = [{h = 9.0, nubar = 0.16}]\nh = [8.0]\n", r"\[marginal\] start\[0\] must be a table of"),
     ("[marginal]\nstart = [{h = 9.0, nubar = 0.7, k_c = 0.2}]\nh = [8.0]\n", r"\[marginal\] start\[0\].nubar must be < nu_m = 0.6"),
     ("[marginal]\nstart = [{h = 9.0, nubar = 0.16, k_c = 0.2}]\nh = [0.5, 8.0]\n", r"\[marginal\] h must be a number in \[1, 5000\)"),
+    ('[channel]\nwidth = [30.0]\nnear = "0.05"\n', r"\[channel\] needs \[flows\]"),
+    ("[flows]\nh = [10.0]\nnubar = [0.1]\n[channel]\nwidth = [30.0]\n", r"\[channel\] needs .* and near"),
+    ('[flows]\nh = [10.0]\nnubar = [0.1]\n[channel]\nwidth = [0.5]\nnear = "0.05"\n',
+     r"\[channel\] width must be a number in \[1, 100000\] \(channel width in d\), got 0.5"),
+    ('[flows]\nh = [10.0]\nnubar = [0.1]\n[channel]\nwidth = [30.0]\nnear = "x"\n',
+     r"\[channel\] near: an eigenvalue must be a number"),
+    ('[flows]\nh = [10.0]\nnubar = [0.1]\n[channel]\nwidth = [30.0]\nnear = "0.05"\nn_y = 4\n',
+     r"\[channel\] n_y must be an integer >= 6"),
+    ('[flows]\nh = [10.0]\nnubar = [0.1]\n[channel]\nwidth = [30.0]\nnear = "0.05"\nsidewalls = "rough"\n',
+     r"\[channel\] sidewalls must be one of"),
+    ('[flows]\nh = [10.0]\nnubar = [0.1]\n[channel]\nwidth = [30.0]\nnear = "0.05"\nn_y = 400\nn_z = 100000\n',
+     r"n_y 400 x n_z 100000 needs about [0-9.e+]+ GiB for the LU, more than the limit of [0-9.]+ GiB \(\[channel\] n_y, n_z\)"),
 ])
 def test_bad_job_files_are_refused_naming_the_key(text, message):
     with pytest.raises(spec.JobError, match=message):
         spec.parse(text)
+
+
+READY = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "..", "run", "paper", "sweeps", "*.toml")))
+
+
+@pytest.mark.parametrize("path", READY, ids=os.path.basename)
+def test_every_ready_job_file_is_a_valid_job(path):
+    """run/paper/sweeps: each job parses (every key checked) and has tasks."""
+    assert len(READY) >= 10 and spec.load(path).tasks
 
 
 def test_bad_job_exits_2_and_writes_nothing(tmp_path, capsys):
@@ -73,6 +95,70 @@ def test_tasks_cover_the_grid_and_the_thicknesses():
     kinds = [t.kind for t in work.tasks]
     assert kinds == ["flow", "flow", "critical", "critical"] and work.k.tolist() == [0.15, 0.2, 0.25]
     assert [t.params["at"] for t in work.tasks] == [(0, 0), (0, 1), (0,), (1,)]
+
+
+CHANNEL_B = f"""
+[flows]
+theta = [{POINT_B[0]!r}]
+nu_wall = [{POINT_B[1]!r}]
+[channel]
+width = [{5 * np.pi!r}, {10 * np.pi!r}]
+near = "0.0589806+0.0716661i"
+n_y = 12
+n_z = 100
+sigma_tol = 1e-3
+"""
+
+
+def test_a_channel_job_has_one_task_per_flow_and_width_after_the_flow_s_relation():
+    work = spec.parse(CHANNEL_B)
+    assert [(t.kind, t.params["at"], t.params["width"]) for t in work.tasks] == \
+        [("channel", (0, 0, 0), 5 * np.pi), ("channel", (0, 0, 1), 10 * np.pi)]
+    assert work.k is None and work.channel.n_y == 12 and work.channel.nev == 2 and not work.complex_modes
+    assert [t.kind for t in spec.parse(CHANNEL_B + "[modes]\nk = [0.2]\n").tasks] == ["flow", "channel", "channel"]
+    assert spec.parse(CHANNEL_B.replace("n_y = 12", "n_y = 12\nkx = 0.05")).complex_modes
+
+
+@pytest.mark.slow
+def test_a_channel_w_sweep_holds_the_plane_mode_at_k_m_pi_over_w(tmp_path):
+    """Slip sidewalls at point B (~30 s): the channels of W = 5 pi and 10 pi both hold the plane's mode of k 0.2
+    (m = 1 and m = 2 of cos(m pi y / W)), nearest the target, against the same job's [modes] relation at k 0.2 (the
+    adapted FD grid with the exact far field, resolved to 1e-7): measured 4e-7 (m = 1) and 1.6e-6 (m = 2, fewer
+    points a wavelength across at n_y 12); the modes' errors and kinds, the statuses, the flow and the sizes."""
+    import xarray as xr
+    path = tmp_path / "job.toml"
+    path.write_text(CHANNEL_B + "[modes]\nk = [0.2]\nnev = 1\n[solver]\nsigma_tol = 1e-7\n")
+    out = tmp_path / "out.h5"
+    assert commands.main(["sweep", str(path), "-o", str(out), "--quiet"]) == 0
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    assert ds.channel_sigma.dims == ("theta", "nu_wall", "width", "channel_mode") and ds.theta_deg.size == 1
+    plane = complex(ds.sigma.values[0, 0, 0, 0])
+    nearest = ds.channel_sigma.values[0, 0, :, 0]
+    assert abs(nearest[0] - plane) < 1e-6 and abs(nearest[1] - plane) < 3e-6, (nearest, plane)
+    error, kind = ds.channel_error.values[0, 0, :, 0], ds.channel_kind.values[0, 0, :, 0]
+    assert (error < 1e-3 * abs(plane)).all() and (error > abs(nearest - plane)).all() and (kind == 0).all()
+    status = ds.channel_status.values[0, 0]
+    for w in range(2):   # done, or not converged naming the unresolved second mode
+        unresolved = ds.channel_kind.values[0, 0, w, 1] == 1
+        assert status[w] == (2 if unresolved else 0)
+        assert ("1 of 2 mode(s) unresolved at n_y 12, n_z 100" in str(ds.channel_message.values[0, 0, w])) == unresolved
+    sizes = json.loads(str(ds.channel_resolutions.values))
+    assert [[r["unknowns"] for r in v] for v in sizes.values()] == [[5 * 12 * 100, 5 * 8 * 67]] * 2
+    assert commands.main(["plot", str(out), "-o", str(tmp_path / "fig")]) == 0
+    assert (tmp_path / "fig-channel.png").stat().st_size > 10000 and (tmp_path / "fig-channel.pdf").exists()
+
+
+def test_the_w_sweep_figure_joins_the_largest_physical_growth_at_each_width():
+    """io.channel_figure: the markers at W / h, filled for physical modes and open for unresolved ones; the line
+    through the largest physical Re sigma at each width (an unresolved mode's larger one left out)."""
+    from granslepc.io import channel_figure
+    sigma = np.array([[[0.05 + 0.07j, 0.02 + 0.1j], [0.04 + 0.07j, 0.06 + 0.01j]]])
+    fig = channel_figure.growth_against_width([10.0, 20.0], sigma, np.array([[[0, 0], [0, 1]]]), [10.0], ["B"])
+    physical, unresolved, best = fig.axes[0].lines[:3]
+    assert sorted(physical.get_ydata()) == [0.02, 0.04, 0.05] and physical.get_markerfacecolor() != "none"
+    assert list(unresolved.get_ydata()) == [0.06] and unresolved.get_markerfacecolor() == "none"
+    assert list(best.get_xdata()) == [1.0, 2.0] and list(best.get_ydata()) == [0.05, 0.04]
+    assert sorted(fig.axes[1].lines[0].get_ydata()) == [0.07, 0.07, 0.1]
 
 
 @pytest.mark.slow

@@ -32,8 +32,7 @@ def run(a, petsc_argv, material, flow_of) -> int:
         write_channel(a.output, result, {"near": [near.real, near.imag], "sigma_tol": a.sigma_tol,
                                          "petsc_options": petsc_env.options(PETSc)})
     modes = result.modes
-    sizes = [{key: info[key] for key in ("n_y", "n_z", "unknowns", "nnz", "factor_estimate_mib_per_rank", "memory")}
-             for info in result.infos]
+    sizes = result.sizes
     out = {"eigenvalues": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind} for m in modes],
            "width": a.width, "sidewalls": a.sidewalls, "kx": a.kx, "resolutions": sizes, "wall_s": wall,
            "baseflow": flow.summary()}

@@ -288,7 +288,7 @@ def cmd_sweep(a, petsc_argv):
     size = comm.Get_size() if comm is not None else 1
     if not (isinstance(a.ranks_per_task, int) and 1 <= a.ranks_per_task <= size and size % a.ranks_per_task == 0):
         raise InputError(f"ranks-per-task must divide the {size} MPI rank(s), got {a.ranks_per_task}")
-    PETSc, _ = petsc_env.import_petsc(_scalar_for(a, work.kx is not None), petsc_argv)
+    PETSc, _ = petsc_env.import_petsc(_scalar_for(a, work.complex_modes), petsc_argv)
     if petsc_env.real_scalars() != work.problem.real:
         from dataclasses import replace
         work = replace(work, problem=replace(work.problem, real=not work.problem.real))

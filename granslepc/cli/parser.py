@@ -210,17 +210,20 @@ def _critical_args(p, command="critical"):
 
 
 def _channel_args(p):
+    from ..stability import channel
     g = p.add_argument_group("channel and discretization")
     _option(g, "--width", type=float, required=True, help="channel width W, in d")
     _option(g, "--sidewalls", default="slip", choices=ranges.CHOICES["sidewalls"],
             help="slip: frictionless adiabatic sidewalls (default; the base flow is the plane's)")
     _option(g, "--kx", type=float, default=0.0, help="streamwise wavenumber, in 1/d (default 0; != 0: complex build)")
     _option(g, "--near", required=True, help="a complex sigma in sqrt(g/d): the modes nearest it")
-    _option(g, "--nev", type=int, default=2, help="modes wanted (default 2)")
-    _option(g, "--n-y", type=int, default=16, help="Chebyshev points across, at least 6 (default 16)")
-    _option(g, "--n", type=int, default=200, help="grid points in z (default 200)")
-    _option(g, "--sigma-tol", type=float, default=1e-6,
-            help="physical where |sigma - sigma at (n_y, n) / 1.5| <= this max(|sigma|, 0.01) (default 1e-6)")
+    _option(g, "--nev", type=int, default=channel.NEV, help=f"modes wanted (default {channel.NEV})")
+    _option(g, "--n-y", type=int, default=channel.N_Y,
+            help=f"Chebyshev points across, at least {channel.N_Y_MIN} (default {channel.N_Y})")
+    _option(g, "--n", type=int, default=channel.N_Z, help=f"grid points in z (default {channel.N_Z})")
+    _option(g, "--sigma-tol", type=float, default=channel.SIGMA_TOL,
+            help="physical where |sigma - sigma at (n_y, n) / 1.5| <= this max(|sigma|, 0.01) "
+                 f"(default {channel.SIGMA_TOL:g})")
     _option(g, "--max-memory", type=float, metavar="GIB",
             help="refuse an (n_y, n) whose LU needs more memory than this, in GiB, estimated before assembling "
                  "(default 80 %% of the machine's memory)")

@@ -8,7 +8,7 @@ import logging
 import os
 import sys
 
-from .onset_figure import theta_onset_figure
+from . import channel_figure, onset_figure
 
 log = logging.getLogger(__name__)
 UNITS = (r"$\nu_0$", r"$u_0$ / $\sqrt{g d}$", r"$T_0$ / $g d$")   # base-flow axes
@@ -44,7 +44,6 @@ def _opened(source):
 
 def plot_demo(spectrum, path: str) -> str:
     plt = _pyplot()
-
     flow = spectrum.problem.baseflow
     z = spectrum.disc.z
     zmax = min(z[-1], 3 * flow.h)
@@ -257,10 +256,10 @@ def critical_figure(source):
 
 
 def plot_sweep(path: str, prefix: str) -> list[str]:
-    """From a sweep file: the dispersion relations of its flows (figure 5: Re and Im sigma of the rightmost
-    mode against k), and, where it holds critical searches, the marginal curve in the (h, nubar) plane with
-    stationary, propagating and continuum marginal modes and the paper's points A, B, C (figures 4, 11, 12) and
-    lambda_c / h against h (figure 6), theta_onset against e where its onsets vary e. PNG and PDF."""
+    """From a sweep file: the dispersion relations of its flows (figure 5: Re and Im sigma of the rightmost mode
+    against k), and, where it holds critical searches, the marginal curve in the (h, nubar) plane with stationary,
+    propagating and continuum marginal modes and the paper's points A, B, C (figures 4, 11, 12) and lambda_c / h
+    against h (figure 6), theta_onset against e where its onsets vary e, a W-sweep's sigma against W / h. PNG, PDF."""
     plt = _pyplot()
     written = []
     with _opened(path) as ds:
@@ -274,7 +273,9 @@ def plot_sweep(path: str, prefix: str) -> list[str]:
         if "marginal_nubar" in ds or "curve_nubar" in ds:
             written += _marginal_figures(ds, plt, title, prefix)
         if "onset_theta_deg" in ds and "e" in ds.onset_theta_deg.dims:   # issue 24's figure: io.onset_figure
-            written += _save(theta_onset_figure(ds), f"{prefix}-onset")
+            written += _save(onset_figure.theta_onset_figure(ds), f"{prefix}-onset")
+        if "channel_sigma" in ds:   # a W-sweep: io.channel_figure
+            written += _save(channel_figure.width_figure(ds), f"{prefix}-channel")
     return written
 
 
@@ -391,7 +392,6 @@ def plot_mode(path: str, prefix: str) -> list[str]:
     w1 at the surface (figure 9); the spectrum in the complex plane by kind; the mechanism shares. PNG and PDF."""
     import numpy as np
     plt = _pyplot()
-
     written = []
     with _opened(path) as ds:
         title = _mode_title(ds)

@@ -1,6 +1,6 @@
 """The netCDF/HDF5 file of a sweep job (README, "HDF5 result"), assembled from its journaled task records
-(granslepc.jobs.runner): the flows' spectra and most dangerous modes, the critical searches' marginal points, the
-onsets and the marginal curves, each task's status with its message."""
+(granslepc.jobs.runner): the flows' spectra and most dangerous modes, their channels' modes, the critical searches'
+marginal points, the onsets and the marginal curves, each task's status with its message."""
 from __future__ import annotations
 
 import dataclasses
@@ -20,7 +20,8 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
     """A sweep's results as one netCDF4-style HDF5 file that xarray opens directly
     (``xarray.open_dataset(path, engine="h5netcdf")``): sigma (complex), error, kind and n over the flow grid
     (h, nubar or theta, nu_wall), k and mode; the flows, the most dangerous modes, per-task status and
-    message; the critical searches over h_critical (and crossing); the job file, versions and parameters as
+    message; the channels' modes over (flow grid, width, channel_mode); the critical searches over h_critical (and
+    crossing); the job file, versions and parameters as
     attributes. Written atomically (temporary name, then rename)."""
     import xarray as xr
     from ..stability.spectrum import KINDS
@@ -38,8 +39,10 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         (a, xs), (b, ys) = job.grid
         dims = (a, b)
         shape = (len(xs), len(ys))
-        coords.update({a: (a, xs, _flow_attrs(a)), b: (b, ys, _flow_attrs(b)),
-                       "k": ("k", job.k, {"units": "1/d", "long_name": "transverse wavenumber"}),
+        coords.update({a: (a, xs, _flow_attrs(a)), b: (b, ys, _flow_attrs(b))})
+        _flow_values(data, dims, shape, job.tasks, records)
+    if job.k is not None:   # the flows' dispersion relations ([modes])
+        coords.update({"k": ("k", job.k, {"units": "1/d", "long_name": "transverse wavenumber"}),
                        "mode": ("mode", np.arange(job.nev), {"long_name": "mode index, rightmost first"})})
         # oblique jobs: a kx axis before k (modes exp(sigma t + i kx x + i k y))
         axes, per_flow = (("k", "mode"), (len(job.k), job.nev)) if job.kx is None else \
@@ -50,7 +53,6 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         error = np.full(shape + per_flow, np.nan)
         kind = np.full(shape + per_flow, -1, dtype=np.int8)
         n = np.zeros(shape + per_flow, dtype=np.int32)
-        flow_values = {name: np.full(shape, np.nan) for name in ("theta_deg", "nu_wall_value", "h_value", "nubar_value")}
         best = {name: np.full(shape, np.nan) for name in ("kx_max", "k_max", "growth_max", "frequency_max",
                                                           "k_max_transverse", "growth_max_transverse",
                                                           "frequency_max_transverse", "error_max")}
@@ -58,11 +60,6 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         for t in flow_tasks:
             at = tuple(t.params["at"])
             r = records.get(t.index, {})
-            if "flow" in r:
-                f = r["flow"]
-                for key, name in (("theta_deg", "theta_deg"), ("nu_wall", "nu_wall_value"), ("h", "h_value"),
-                                  ("nubar", "nubar_value")):
-                    flow_values[name][at] = f[key]
             if "sigma" in r:
                 pairs = np.array(r["sigma"], dtype=float).reshape(per_flow + (2,))
                 sigma[at] = pairs[..., 0] + 1j * pairs[..., 1]
@@ -82,9 +79,6 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
         for name, values in (("sigma", sigma), ("error", error), ("kind", kind), ("n", n)):
             data[name] = (full, values, declared[name])
         _status_variables(data, "", dims, shape, flow_tasks, records)
-        units = {"theta_deg": "degree", "nu_wall_value": "1", "h_value": "d", "nubar_value": "1"}
-        for name, values in flow_values.items():
-            data[name] = (dims, values, {"units": units[name], "long_name": f"base flow {name.replace('_value', '')}"})
         if job.kx is not None:
             data["kx_max"] = (dims, best["kx_max"], {"units": "1/d", "long_name": "kx of the most dangerous mode"})
         for name in ("k_max", "growth_max", "frequency_max", "error_max"):
@@ -98,6 +92,9 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
                                             "Im sigma of the most dangerous transverse mode")):
                 data[f"{name}_transverse"] = (dims, best[f"{name}_transverse"], {"units": units,
                                                                                  "long_name": long_name})
+    channel_tasks = [t for t in job.tasks if t.kind == "channel"]
+    if channel_tasks:
+        _channels(data, coords, job, channel_tasks, records)
     crit_tasks = [t for t in job.tasks if t.kind == "critical"]
     if crit_tasks:
         hs = np.array([t.params["h"] for t in crit_tasks])
@@ -156,6 +153,60 @@ def write_sweep(path: str, job, records: dict, params: dict) -> None:
     ds = xr.Dataset({k: xr.Variable(*v) for k, v in cf_variables(data).items()},
                     coords={k: xr.Variable(*v) for k, v in cf_variables(coords).items()}, attrs=attrs)
     atomic_write(path, netcdf_image(ds))
+
+
+FLOW_VALUES = {"theta_deg": ("theta_deg", "degree"), "nu_wall": ("nu_wall_value", "1"), "h": ("h_value", "d"),
+               "nubar": ("nubar_value", "1")}   # a record's flow key: (variable, units)
+
+
+def _flow_values(data, dims, shape, tasks, records):
+    """The base flow of each point of the [flows] grid (theta_deg, nu_wall_value, h_value, nubar_value), from
+    the records of its tasks (its relation's or its channels')."""
+    values = {name: np.full(shape, np.nan) for name, _ in FLOW_VALUES.values()}
+    for t in tasks:
+        flow = (records.get(t.index) or {}).get("flow") if t.kind in ("flow", "channel") else None
+        if flow is not None:
+            for key, (name, _) in FLOW_VALUES.items():
+                values[name][tuple(t.params["at"][:2])] = flow[key]
+    for key, (name, units) in FLOW_VALUES.items():
+        data[name] = (dims, values[name], {"units": units, "long_name": f"base flow {key}"})
+
+
+def _channels(data, coords, job, tasks, records):
+    """The [channel] tasks over (the flow grid, width, channel_mode): channel_sigma (complex, nearest [channel]
+    near first), its error and kind, each task's status and message, the resolutions' sizes (JSON)."""
+    from ..stability.channel import KINDS
+    c = job.channel
+    dims = tuple(name for name, _ in job.grid) + ("width",)
+    shape = tuple(len(values) for _, values in job.grid) + (len(c.width),)
+    coords["width"] = ("width", np.array(c.width), {"units": "d", "long_name": "channel width W"})
+    coords["channel_mode"] = ("channel_mode", np.arange(c.nev), {"long_name": "channel mode index, nearest the "
+                                                                              "target first"})
+    sigma = np.full(shape + (c.nev,), np.nan + 1j * np.nan)
+    error = np.full(shape + (c.nev,), np.nan)
+    kind = np.full(shape + (c.nev,), -1, dtype=np.int8)
+    sizes = {}
+    for t in tasks:
+        r, at = records.get(t.index) or {}, tuple(t.params["at"])
+        if "sigma" in r:
+            m = len(r["sigma"])
+            pairs = np.array(r["sigma"], dtype=float).reshape(m, 2)
+            sigma[at][:m] = pairs[:, 0] + 1j * pairs[:, 1]
+            error[at][:m] = [np.nan if v is None else v for v in r["error"]]
+            kind[at][:m] = r["mode_kind"]
+            sizes[" ".join(f"{v:g}" for v in (*(t.params[name] for name in dims[:2]), t.params["width"]))] = \
+                r["resolutions"]
+    modes = dims + ("channel_mode",)
+    data["channel_sigma"] = (modes, sigma, {"units": SIGMA_UNITS, "long_name": "eigenvalue of the channel's mode "
+                                                                             "exp(sigma t + i kx x)"})
+    data["channel_error"] = (modes, error, {"units": SIGMA_UNITS, "long_name": "|sigma - the nearest eigenvalue at "
+                                                                             "the coarser resolution|"})
+    data["channel_kind"] = (modes, kind, {"long_name": "mode kind; -1: none", **flag_attrs(KINDS, "none")})
+    _status_variables(data, "channel_", dims, shape, tasks, records)
+    data["channel_resolutions"] = ((), json.dumps(sizes), {"long_name": "per flow and width ('x y W'): the two "
+                                                                         "resolutions' sizes and memory (JSON)"})
+    for key in ("kx", "n_y", "n_z", "sigma_tol", "sidewalls"):
+        data[f"channel_{key}"] = ((), getattr(c, key), {"long_name": f"[channel] {key}"})
 
 
 CURVE_FIELDS = {"nubar": ("1", "marginal mean density"), "theta_deg": ("degree", "marginal inclination"),

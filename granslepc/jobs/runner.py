@@ -69,6 +69,30 @@ def _pairs(values):
     return [[float(v.real), float(v.imag)] for v in np.ravel(values)]
 
 
+def _channel_modes(job: Job, task: Task, comm) -> dict:
+    """A [channel] task's record: its flow, the modes nearest [channel] near (sigma, error, kind code of
+    channel.KINDS), the two resolutions' sizes, and its status (not converged where a mode is unresolved)."""
+    from ..stability import channel
+    c = job.channel
+    flow = _flow_of(job, task)
+    problem = channel.ChannelProblem(flow, task.params["width"], c.kx, c.sidewalls, job.problem.gravity,
+                                     job.problem.dissipation)
+    result = channel.solve(problem, c.n_y, c.n_z, c.near, c.nev, dataclasses.replace(job.settings,
+                                                                                   sigma_tol=c.sigma_tol), comm)
+    modes = result.modes
+    record = {"flow": flow.summary(), "sigma": _pairs([m.sigma for m in modes]), "error": [m.error for m in modes],
+              "mode_kind": [channel.KINDS.index(m.kind) for m in modes], "resolutions": result.sizes,
+              "status": "done"}
+    unresolved = [m for m in modes if m.kind != "physical"]
+    if not modes:
+        record.update(status="not converged", message=f"no eigenvalue near {c.near} at n_y {c.n_y}, n_z {c.n_z}")
+    elif unresolved:
+        record.update(status="not converged", message=f"{len(unresolved)} of {len(modes)} mode(s) unresolved at "
+                      f"n_y {c.n_y}, n_z {c.n_z}: errors {', '.join(f'{m.error:.2g}' for m in unresolved)} "
+                      f"above sigma_tol {c.sigma_tol:g} max(|sigma|, {job.settings.sigma_floor:g})")
+    return record
+
+
 def execute(job: Job, task: Task, comm) -> dict:
     """The record of one task (plain JSON data); failures are recorded, never raised."""
     start = time.perf_counter()
@@ -92,6 +116,8 @@ def execute(job: Job, task: Task, comm) -> dict:
             record["status"] = "not converged" if why else "done"
             if why:
                 record["message"] = why
+        elif task.kind == "channel":
+            record.update(_channel_modes(job, task, comm))
         elif task.kind == "follow":
             curve = marginal_curve.follow(job.material, task.params["start"], task.params["h"], job.problem,
                                           nev=job.marginal_nev, check=job.marginal_check, settings=job.settings,

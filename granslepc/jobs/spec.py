@@ -27,6 +27,10 @@ start = [{h = 9.0, nubar = 0.1648, k_c = 0.253}]   # approximate margins (e.g. o
 h = [8.0, 9.0, 10.0, 12.8, 16.0]                   # followed both ways from each start's h
 nev = 2
 check = true          # each margin's flow: is another mode (any k h in 0.2-8) unstable there? (+ ~1 relation)
+[channel]             # optional: channels of finite width on each flow of [flows] (stability.channel): a W-sweep
+width = [15.708, 31.416]   # channel widths in d, or {min, max, n}
+near = "0.06+0.07i"   # the nev modes nearest this sigma (required); nev, n_y, n_z, kx, sidewalls, sigma_tol as the
+n_y = 16              # channel command's options (defaults: 2, 16, 200, 0, "slip", 1e-6)
 [solver]              # optional: the settings of every spectrum (settings.Settings)
 n = 400
 sigma_tol = 1e-8
@@ -38,9 +42,11 @@ dissipation = 1.0     # 0: the paper's gamma = 0
 Every value passes the command line's checks of the option of the same name (ranges.RANGES, CHOICES and the
 memory estimate of [solver] n), the message naming the section and key; a grid {min, max, n} is checked, n at
 most MAX_TASKS, before it is made, and the task count before the tasks are.
-A job needs [flows] with [modes], [critical], [onset] or [marginal] (any of them together). Every task is one flow of
-the grid (its dispersion relation over the k of [modes]; with kx, its map over (kx, k) and the most dangerous
-mode over both, granslepc.studies.oblique), one thickness of [critical] or of [onset] (studies.onset), or one
+A job needs [flows] with [modes] or [channel], [critical], [onset] or [marginal] (any of them together). Every task
+is one flow of the grid (its dispersion relation over the k of [modes]; with kx, its map over (kx, k) and the most
+dangerous mode over both, granslepc.studies.oblique), one (flow, width) of [channel] (the channel's modes nearest
+near at (n_y, n_z), each with its error from a second resolution and its kind; the LU's memory estimate checked
+before the job starts, as the channel command's), one thickness of [critical] or of [onset] (studies.onset), or one
 branch of [marginal]: a start converged at its h and followed up through the larger h of the list, or down through
 the smaller ones (until lost). The material is [material]'s, except for the onsets of [onset.materials]: one task
 per (material, h), the materials the product of its lists in the file's order (the last varying fastest), each
@@ -75,6 +81,7 @@ SECTIONS = {"material": {"e", "e_w", "phi", "nu_m", "g0", "closure", "bulk_visco
             "critical": {"h", "nubar_window", "n_scan", "nev"},
             "onset": {"h", "nubar_window", "n_scan", "nev", "materials"},
             "marginal": {"start", "h", "nev", "check"},
+            "channel": {"width", "near", "nev", "n_y", "n_z", "kx", "sidewalls", "sigma_tol"},
             "solver": {"n", "method", "order", "sigma_tol", "n_max", "scout_n", "grid", "farfield"},
             "mechanism": {"gravity", "dissipation"}}
 MAX_TASKS = 100000
@@ -91,11 +98,26 @@ class JobError(InputError):
 @dataclasses.dataclass(frozen=True)
 class Task:
     index: int
-    kind: str           # "flow", "critical", "onset" or "follow"
-    params: dict        # flow: {"h", "nubar"} or {"theta", "nu_wall"} and its grid position "at";
+    kind: str           # "flow", "channel", "critical", "onset" or "follow"
+    params: dict        # flow: {"h", "nubar"} or {"theta", "nu_wall"} and its grid position "at"; channel: the
+                        # same and "width", "at" (flow position, width index);
                         # critical and onset: {"h"} (an onset of [onset.materials]: and "material", the
                         # varied fields' values);
                         # follow: {"start": {h, nubar, k_c}, "direction": "up" | "down", "h": [...], "at"}
+
+
+@dataclasses.dataclass(frozen=True)
+class ChannelSweep:
+    """[channel]: the modes of a channel of each width on each flow of [flows] (stability.channel.solve)."""
+
+    width: tuple
+    near: complex
+    nev: int
+    n_y: int
+    n_z: int
+    kx: float
+    sidewalls: str
+    sigma_tol: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,6 +141,12 @@ class Job:
     onset: tuple = ((), critical.NUBAR_WINDOW, critical.N_SCAN, 2)   # [onset] (h, nubar_window, n_scan, nev)
     onset_grid: tuple = ()          # [onset.materials]: ((field, values), ...) in the file's order
     onset_materials: tuple = ()     # the Materials of its product, in task order (the last field fastest)
+    channel: ChannelSweep | None = None   # [channel]
+
+    @property
+    def complex_modes(self) -> bool:
+        """Whether a task solves modes with kx != 0 (oblique, or a channel's): the complex PETSc build."""
+        return self.kx is not None or (self.channel is not None and self.channel.kx != 0)
 
     def material_of(self, task: Task) -> Material:
         """The material of a task: its [onset.materials] combination's, else [material]."""
@@ -134,7 +162,11 @@ class Job:
             (a, xs), (b, ys) = self.grid
             for i, x in enumerate(xs):
                 for j, y in enumerate(ys):
-                    out.append(Task(len(out), "flow", {a: float(x), b: float(y), "at": (i, j)}))
+                    if self.k is not None:
+                        out.append(Task(len(out), "flow", {a: float(x), b: float(y), "at": (i, j)}))
+                    for w, width in enumerate(self.channel.width if self.channel else ()):
+                        out.append(Task(len(out), "channel", {a: float(x), b: float(y), "width": float(width),
+                                                              "at": (i, j, w)}))
         for i, h in enumerate(self.critical_h):
             out.append(Task(len(out), "critical", {"h": float(h), "at": (i,)}))
         if self.onset_grid:
@@ -228,18 +260,19 @@ def parse(text: str) -> Job:
     onset = _line(data, "onset")
     grid_of = _material_grid(data.get("onset", {}).get("materials"))
     starts, marginal_h, marginal_nev, marginal_check = _marginal(data.get("marginal"), material)
+    settings, problem = _solver(data)
+    channel = _channel(data.get("channel"), grid, settings)
     if grid is None and not critical_h and not onset[0] and not starts:
-        raise JobError("the job computes nothing: give [flows] with [modes], [critical] or [onset] with h, or "
-                       "[marginal]")
-    materials = math.prod(len(values) for _, values in grid_of)
-    count = (len(grid[0][1]) * len(grid[1][1]) if grid is not None else 0) + len(critical_h) + \
-        materials * len(onset[0]) + 2 * len(starts)
+        raise JobError("the job computes nothing: give [flows] with [modes] or [channel], [critical] or [onset] "
+                       "with h, or [marginal]")
+    per_flow = (k is not None) + (len(channel.width) if channel else 0)
+    count = (len(grid[0][1]) * len(grid[1][1]) * per_flow if grid is not None else 0) + len(critical_h) + \
+        math.prod(len(values) for _, values in grid_of) * len(onset[0]) + 2 * len(starts)
     if count > MAX_TASKS:   # before Job.tasks builds them (and the grid its materials)
         raise JobError(f"the job has {count} tasks, more than {MAX_TASKS}: split it")
-    settings, problem = _solver(data)
     return Job(text, material, grid, k, nev, critical_h, window, n_scan, critical_nev,
                settings, problem, kx, starts, marginal_h, marginal_nev, marginal_check, onset, grid_of,
-               _grid_materials(mat, grid_of))
+               _grid_materials(mat, grid_of), channel)
 
 
 def _line(data, section) -> tuple:
@@ -331,11 +364,13 @@ def _marginal(section, material):
 
 
 def _flows(data, material):
+    """(grid, k, nev, kx) of [flows] and [modes]; k None for a grid of [channel] only."""
     flows, modes = data.get("flows"), data.get("modes")
     if flows is None and modes is None:
         return None, None, 0, None
-    if flows is None or modes is None:
-        raise JobError("[flows] and [modes] go together: the flows of the grid and the wavenumbers of each")
+    if flows is None or (modes is None and "channel" not in data):
+        raise JobError("[flows] and [modes] go together: the flows of the grid and the wavenumbers of each "
+                       "([flows] with [channel] only: the channels of each flow)")
     keys = set(flows)
     if keys == {"h", "nubar"}:
         h, nubar = _numbers("flows", "h", flows["h"]), _numbers("flows", "nubar", flows["nubar"])
@@ -349,6 +384,8 @@ def _flows(data, material):
         grid = (("theta", theta), ("nu_wall", nu_wall))
     else:
         raise JobError(f"[flows] needs h and nubar, or theta and nu_wall; got {sorted(keys)}")
+    if modes is None:
+        return grid, None, 0, None
     if "k" not in modes:
         raise JobError("[modes] needs k: a list of wavenumbers or {min, max, n}")
     k = _numbers("modes", "k", modes["k"])
@@ -359,6 +396,32 @@ def _flows(data, material):
         if kx[0] != 0:
             raise JobError(f"[modes] kx must start at 0 (the transverse reference), got {kx.tolist()}")
     return grid, k, nev, kx
+
+
+def _channel(section, grid, settings: Settings) -> ChannelSweep | None:
+    """The ChannelSweep of [channel] (None without one), each key checked as the channel command's option, and the
+    LU's memory at (n_y, n_z) (ranges.channel_memory, the real build's complex target: the larger)."""
+    from ..stability import channel
+    if section is None:
+        return None
+    if grid is None or "width" not in section or "near" not in section:
+        raise JobError("[channel] needs [flows] (the flows of the channels), width (a list of widths in d or "
+                       "{min, max, n}) and near (the target sigma, e.g. \"0.06+0.07i\")")
+    near = section["near"]
+    _checked(ranges.eigenvalue, "[channel] near", near)
+    values = {key: kind(_ranged("channel", key, section.get(key, default), ranges.RANGES[spec]))
+              for key, spec, default, kind in (("nev", "nev", channel.NEV, int), ("n_y", "n_y", channel.N_Y, int),
+                                               ("n_z", "n", channel.N_Z, int), ("kx", "kx", 0.0, float),
+                                               ("sigma_tol", "sigma_tol", channel.SIGMA_TOL, float))}
+    if values["n_y"] < channel.N_Y_MIN:
+        raise JobError(f"[channel] n_y must be an integer >= {channel.N_Y_MIN} (Chebyshev points across), got "
+                       f"{values['n_y']}")
+    _checked(ranges.channel_memory, values["n_y"], values["n_z"],
+             ranges.channel_memory_needed(values["n_y"], values["n_z"], settings.order, settings.method),
+             None, " ([channel] n_y, n_z)")
+    return ChannelSweep(tuple(_numbers("channel", "width", section["width"]).tolist()),
+                        ranges.eigenvalue("near", near),
+                        sidewalls=_chosen("channel", "sidewalls", section.get("sidewalls", "slip")), **values)
 
 
 def _solver(data):

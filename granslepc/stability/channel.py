@@ -46,6 +46,9 @@ SLIP = (tp.SideCondition(U, U, "neumann"), tp.SideCondition(V, V, "dirichlet"),
 FAR_FIELDS = {U: "neumann", V: "dirichlet", W: "neumann", T: "neumann"}
 COARSER = 1.5     # the second resolution: n_y and n_z divided by this
 N_Y_MIN = 6
+N_Y, N_Z, NEV = 16, 200, 2   # the defaults of `granslepc channel` and of a sweep's [channel]: points across and in z,
+SIGMA_TOL = 1e-6             # modes, and the error target (relative to max(|sigma|, 0.01))
+SIZES = ("n_y", "n_z", "unknowns", "nnz", "factor_estimate_mib_per_rank", "memory")   # of each resolution's report
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -168,6 +171,11 @@ class ChannelSpectrum:
     y: np.ndarray
     z: np.ndarray
     infos: list
+
+    @property
+    def sizes(self) -> list[dict]:
+        """Each resolution's SIZES (the solve's report): the finer first."""
+        return [{key: info[key] for key in SIZES} for info in self.infos]
 
 
 def solve(problem: ChannelProblem, n_y: int, n_z: int, near: complex, nev: int = 1,
