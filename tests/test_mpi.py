@@ -375,3 +375,32 @@ def test_an_onset_grid_over_two_ranks_equals_the_serial_one(petsc, world, tmp_pa
     assert dealt.onset_theta_deg.sel(closure="lun-table1").item() == pytest.approx(20.51, abs=0.01)
     assert dealt.onset_k_c.sel(closure="lun").item() != dealt.onset_k_c.sel(closure="lun-table1").item()
     assert [r["ranks"] for r in json.loads(dealt.attrs["runs"])] == [2]
+
+
+@pytest.mark.mpi
+def test_a_channel_w_sweep_over_two_ranks_equals_the_serial_one(world, tmp_path):
+    """[channel] at point B, W = 5 pi and 10 pi (the plane's mode of k 0.2 as m = 1 and m = 2): a task per rank
+    (--ranks-per-task 1: serial solves) against each task's solve distributed over both ranks (MUMPS): the same
+    statuses and kinds, the eigenvalues to 1e-10 and their errors (each a difference of two eigenvalues) to 1e-11
+    (measured 2e-12 and 7e-13)."""
+    import os
+
+    import xarray as xr
+
+    from granslepc.jobs import runner, spec
+    comm = world.tompi4py()
+    folder = comm.bcast(str(tmp_path), root=0)
+    work = spec.parse(f'[flows]\ntheta = [{POINT_B[0]!r}]\nnu_wall = [{POINT_B[1]!r}]\n[channel]\n'
+                      f'width = [{5 * np.pi!r}, {10 * np.pi!r}]\nnear = "0.0589806+0.0716661i"\nnev = 1\n'
+                      'n_y = 12\nn_z = 100\nsigma_tol = 1e-3\n')
+    for ranks in (1, 2):
+        runner.run(work, os.path.join(folder, f"per{ranks}.h5"), comm=comm, ranks_per_task=ranks)
+    if comm.Get_rank() != 0:
+        return
+    ser, par = (xr.open_dataset(os.path.join(folder, f"per{r}.h5"), engine="h5netcdf") for r in (1, 2))
+    assert (ser.channel_status.values == 0).all() and (ser.channel_kind.values == 0).all()
+    for name in ("channel_status", "channel_kind"):
+        assert np.array_equal(par[name].values, ser[name].values), name
+    assert np.abs(par.channel_sigma.values - ser.channel_sigma.values).max() < 1e-10
+    assert np.abs(par.channel_error.values - ser.channel_error.values).max() < 1e-11
+    assert abs(ser.channel_sigma.values[0, 0, 0, 0] - (0.0589806 + 0.0716661j)) < 1e-6
