@@ -382,7 +382,8 @@ def test_a_channel_w_sweep_over_two_ranks_equals_the_serial_one(world, tmp_path)
     """[channel] at point B, W = 5 pi and 10 pi (the plane's mode of k 0.2 as m = 1 and m = 2): a task per rank
     (--ranks-per-task 1: serial solves) against each task's solve distributed over both ranks (MUMPS): the same
     statuses and kinds, the eigenvalues to 1e-10 and their errors (each a difference of two eigenvalues) to 1e-11
-    (measured 2e-12 and 7e-13)."""
+    (measured 2e-12 and 7e-13). In the complex build MUMPS runs out of working space at n_y 12, n_z 100 on 2 ranks
+    (INFOG(1) -8) and the factorisation is redone with more (eigensolvers.MUMPS_RELAXATIONS)."""
     import os
 
     import xarray as xr

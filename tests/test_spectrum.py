@@ -275,6 +275,26 @@ def test_petsc_lu_pattern_and_fallback(is_real, target, caplog):
 
 
 @pytest.mark.scalar
+def test_a_mumps_relaxation_reaches_the_factor_and_leaves_the_options_as_they_were(is_real):
+    """eigensolvers._solved with ICNTL(14) = MUMPS_RELAXATIONS[0], as a factorisation short of working space is
+    redone (the complex channel at n_y 12, n_z 100 on 2 ranks: test_mpi's W-sweep): this solve's factor holds it
+    (under the ST's options prefix), the options database holds nothing of it afterwards, and the eigenvalue is
+    the pencil's."""
+    import scipy.sparse as sps
+
+    from granslepc.numerics import petsc as petsc_env
+    PETSc, SLEPc = petsc_env.import_petsc()
+    A = sps.csr_matrix(np.array([[1.0, 0.5, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 3.0]]))
+    Ap, Bp = (eigensolvers._petsc_matrix(PETSc, M, PETSc.COMM_SELF, (0, 3)) for M in (A, sps.identity(3, format="csr")))
+    relaxation = eigensolvers.MUMPS_RELAXATIONS[0]
+    eps = eigensolvers._solved(SLEPc, PETSc, Ap, Bp, PETSc.COMM_SELF, 1, None, 1.1, 1e-12, 100, "mumps", relaxation)
+    ksp = eps.getST().getKSP()
+    assert ksp.getPC().getFactorMatrix().getMumpsIcntl(14) == relaxation > 20
+    assert not PETSc.Options().hasName(f"{ksp.getOptionsPrefix() or ''}mat_mumps_icntl_14")
+    assert abs(eps.getEigenvalue(0) - 1.0) < 1e-12
+
+
+@pytest.mark.scalar
 def test_propagating_case_is_only_marginally_unstable(is_real):
     """Paper's figure 9 case (h 10, nubar 0.13, k 0.2): with the corrected equations Re sigma ~ 1e-4."""
     _, m = lead(flow(*PROPAGATING), 0.2, is_real, nev=1)

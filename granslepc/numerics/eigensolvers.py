@@ -32,6 +32,10 @@ DIRECT_SOLVERS = ranges.CHOICES["direct_solver"]
 log = logging.getLogger(__name__)
 MAX_ABS = 1e6   # eigenvalues beyond this modulus are the infinite ones of the singular B
 DENSE_SHIFT = 1.0   # the shift s of pencil_values: right of the growth rates met (|sigma| < 0.1), not one of them
+MUMPS_RELAXATIONS = (80, 320)   # ICNTL(14), MUMPS's extra working space in % of its analysis (default 20), tried in
+                                # turn where its factorisation runs out of it (pivoting filled more than analysed:
+                                # the complex channel at n_y 12, n_z 100 on 2 ranks), unless the user set it
+MUMPS_SHORT = (-8, -9)          # INFOG(1): its integer, its real working space too small
 DENSE_MAX_IT = 300   # Arnoldi restarts of the dense shift-and-invert (ARPACK's default, 10 n, never ends when a
                      # target sits in the continuum's crowd: what has not converged by then is reported missing)
 
@@ -259,9 +263,11 @@ def _memory(eps, comm) -> dict:
     return out
 
 
-def _solved(SLEPc, PETSc, Ap, Bp, comm, nev, ncv, shift, tol, max_it, direct_solver):
+def _solved(SLEPc, PETSc, Ap, Bp, comm, nev, ncv, shift, tol, max_it, direct_solver, relaxation=None):
     """The EPS of Krylov-Schur shift-and-invert at `shift` with an LU of `direct_solver`, solved (PETSc's
-    options database applied last: it overrides every setting)."""
+    options database applied last: it overrides every setting). relaxation: MUMPS's ICNTL(14) for this solve
+    (None: MUMPS's default). A MUMPS factorisation short of working space (MUMPS_SHORT) is redone with the next
+    larger of MUMPS_RELAXATIONS, with a warning, unless the user set ICNTL(14)."""
     eps = SLEPc.EPS().create(comm)
     eps.setOperators(Ap, Bp)
     eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
@@ -279,10 +285,23 @@ def _solved(SLEPc, PETSc, Ap, Bp, comm, nev, ncv, shift, tol, max_it, direct_sol
     pc.setFactorSolverType(direct_solver)
     if direct_solver == "petsc":
         pc.setFactorOrdering(PETSc.Mat.OrderingType.RCM)
+    options, key = PETSc.Options(), f"{ksp.getOptionsPrefix() or ''}mat_mumps_icntl_14"
+    users = relaxation is None and options.hasName(key)
+    if relaxation is not None:
+        options[key] = relaxation   # read when the factor is made, in this solve; removed below
     eps.setFromOptions()
     try:
         eps.solve()
+        return eps
     except PETSc.Error:
+        infog = pc.getFactorMatrix().getMumpsInfog(1) if direct_solver == "mumps" else 0
         eps.destroy()
-        raise
-    return eps
+        larger = [r for r in MUMPS_RELAXATIONS if relaxation is None or r > relaxation]
+        if infog not in MUMPS_SHORT or users or not larger:
+            raise
+    finally:
+        if relaxation is not None:
+            options.delValue(key)
+    log.warning("MUMPS ran out of working space (INFOG(1) = %d at ICNTL(14) = %s): factorising again with %d",
+                infog, relaxation or "its default", larger[0])
+    return _solved(SLEPc, PETSc, Ap, Bp, comm, nev, ncv, shift, tol, max_it, direct_solver, larger[0])
