@@ -263,6 +263,14 @@ def _memory(eps, comm) -> dict:
     return out
 
 
+def _mumps_status(PETSc, pc) -> int:
+    """MUMPS's INFOG(1) of the PC's factor; 0 where there is no factor yet (the error came before it)."""
+    try:
+        return int(pc.getFactorMatrix().getMumpsInfog(1))
+    except PETSc.Error:
+        return 0
+
+
 def _solved(SLEPc, PETSc, Ap, Bp, comm, nev, ncv, shift, tol, max_it, direct_solver, relaxation=None):
     """The EPS of Krylov-Schur shift-and-invert at `shift` with an LU of `direct_solver`, solved (PETSc's
     options database applied last: it overrides every setting). relaxation: MUMPS's ICNTL(14) for this solve
@@ -294,7 +302,7 @@ def _solved(SLEPc, PETSc, Ap, Bp, comm, nev, ncv, shift, tol, max_it, direct_sol
         eps.solve()
         return eps
     except PETSc.Error:
-        infog = pc.getFactorMatrix().getMumpsInfog(1) if direct_solver == "mumps" else 0
+        infog = _mumps_status(PETSc, pc) if direct_solver == "mumps" else 0
         eps.destroy()
         larger = [r for r in MUMPS_RELAXATIONS if relaxation is None or r > relaxation]
         if infog not in MUMPS_SHORT or users or not larger:
