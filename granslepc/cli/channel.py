@@ -6,7 +6,6 @@ import json
 import time
 
 from .. import ranges
-from ..errors import InputError
 from ..numerics import petsc as petsc_env
 from .report import print_flow
 
@@ -16,8 +15,7 @@ def run(a, petsc_argv, material, flow_of) -> int:
     from ..stability import channel
     near = ranges.eigenvalue("--near", a.near)
     settings = Settings(n=a.n, sigma_tol=a.sigma_tol)
-    if a.n_y < channel.N_Y_MIN:
-        raise InputError(f"--n-y must be an integer >= {channel.N_Y_MIN} (Chebyshev points across), got {a.n_y}")
+    channel.check_n_y("--n-y", a.n_y)
     PETSc, _ = petsc_env.import_petsc("complex" if a.kx != 0 and a.scalar != "real" else a.scalar, petsc_argv)
     flow = flow_of(material)
     problem = channel.ChannelProblem(flow, a.width, a.kx, a.sidewalls)

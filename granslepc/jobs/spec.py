@@ -215,9 +215,10 @@ def _numbers(section, key, value, spec=None, minimum=1):
 
 
 def _checked(check, *args):
-    """check(*args), a ranges function, its InputError as a JobError (the name is the section and key)."""
+    """check(*args), a ranges function or the like (its value), its InputError as a JobError (the name is the
+    section and key)."""
     try:
-        check(*args)
+        return check(*args)
     except InputError as exc:
         raise JobError(str(exc)) from None
 
@@ -407,20 +408,16 @@ def _channel(section, grid, settings: Settings) -> ChannelSweep | None:
     if grid is None or "width" not in section or "near" not in section:
         raise JobError("[channel] needs [flows] (the flows of the channels), width (a list of widths in d or "
                        "{min, max, n}) and near (the target sigma, e.g. \"0.06+0.07i\")")
-    near = section["near"]
-    _checked(ranges.eigenvalue, "[channel] near", near)
+    near = _checked(ranges.eigenvalue, "[channel] near", section["near"])
     values = {key: kind(_ranged("channel", key, section.get(key, default), ranges.RANGES[spec]))
               for key, spec, default, kind in (("nev", "nev", channel.NEV, int), ("n_y", "n_y", channel.N_Y, int),
                                                ("n_z", "n", channel.N_Z, int), ("kx", "kx", 0.0, float),
                                                ("sigma_tol", "sigma_tol", channel.SIGMA_TOL, float))}
-    if values["n_y"] < channel.N_Y_MIN:
-        raise JobError(f"[channel] n_y must be an integer >= {channel.N_Y_MIN} (Chebyshev points across), got "
-                       f"{values['n_y']}")
+    _checked(channel.check_n_y, "[channel] n_y", values["n_y"])
     _checked(ranges.channel_memory, values["n_y"], values["n_z"],
              ranges.channel_memory_needed(values["n_y"], values["n_z"], settings.order, settings.method),
              None, " ([channel] n_y, n_z)")
-    return ChannelSweep(tuple(_numbers("channel", "width", section["width"]).tolist()),
-                        ranges.eigenvalue("near", near),
+    return ChannelSweep(tuple(_numbers("channel", "width", section["width"]).tolist()), near,
                         sidewalls=_chosen("channel", "sidewalls", section.get("sidewalls", "slip")), **values)
 
 

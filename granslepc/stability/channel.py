@@ -100,10 +100,15 @@ def setup(problem: ChannelProblem, settings: Settings) -> domain.Setup:
                            settings.grid)
 
 
+def check_n_y(name: str, n_y) -> None:
+    """InputError naming `name` unless n_y, the Chebyshev points across, is an integer >= N_Y_MIN."""
+    if not (isinstance(n_y, (int, np.integer)) and n_y >= N_Y_MIN):
+        raise InputError(f"{name} must be an integer >= {N_Y_MIN} (Chebyshev points across the channel), got {n_y!r}")
+
+
 def grids(problem: ChannelProblem, zsetup: domain.Setup, n_y: int, n_z: int):
     """(disc, trans): the z discretization (n_z points) and the Chebyshev points across (n_y)."""
-    if not (isinstance(n_y, (int, np.integer)) and n_y >= N_Y_MIN):
-        raise InputError(f"n_y must be an integer >= {N_Y_MIN} (Chebyshev points across the channel), got {n_y!r}")
+    check_n_y("n_y", n_y)
     disc = discretization.discretize(zsetup.method, n_z, zsetup.z_max, zsetup.z_h, zsetup.order,
                                      mapping=zsetup.mapping)
     return disc, tp.transverse(n_y, problem.width, transverse.DEGREE)

@@ -166,8 +166,9 @@ def _edge(flow, start, problem, nev, settings, comm):
 
 
 def reproduced(material, h, nubar, flow, k, sigma, problem, nev, settings, comm) -> tuple:
-    """(growth below, growth above): Re sigma of the physical mode nearest sigma (margin.same_mode) in fresh scouted spectra (dispersion.modes_at, no continuation) at k of the flows nubar -+
-    REPRODUCE_STEP (continued from the margin's flow); NaN where there is no such mode or flow. A margin counts
+    """(growth below, growth above): Re sigma of the physical mode nearest sigma (margin.same_mode) in fresh
+    scouted spectra (dispersion.modes_at, no continuation) at k of the flows nubar -+ REPRODUCE_STEP (continued
+    from the margin's flow); NaN where there is no such mode or flow. A margin counts
     only where the two have opposite signs: the mode finder alone reproduces the crossing of the same mode."""
     out = []
     for side in (nubar - REPRODUCE_STEP, nubar + REPRODUCE_STEP):
@@ -300,7 +301,8 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
             root = brentq(lambda x: _rated(evaluate(x, pool)), a.nubar, b.nubar, xtol=NUBAR_TOL)
         except _Unrated as exc:
             log.warning("h = %g: no marginal point between nubar %.5f and %.5f: %s", h, a.nubar, b.nubar, exc)
-            return None, {"nubar": exc.nubar, "below": a.growth, "above": b.growth, "reason": str(exc)}, pool[len(scan):]
+            lost = {"nubar": exc.nubar, "below": a.growth, "above": b.growth, "reason": str(exc)}
+            return None, lost, pool[len(scan):]
         new = pool[len(scan):]
         p = min((q for q in pool if math.isfinite(q.growth)), key=lambda q: abs(q.nubar - root))
         if abs(p.growth) > JUMP:   # at a smooth zero |G| ~ |G'| NUBAR_TOL at the nearest evaluation
@@ -315,7 +317,7 @@ def along_thickness(material: Material, h: float, problem: Problem = Problem(), 
             lost = None if margin is not None else {"nubar": root, "below": below.growth, "above": above.growth}
             return margin, lost, new
         polished = _local(p.flow, (p.k, p.modes), problem, nev, settings, own, dispersion.K_RTOL)
-        if polished is not None and polished[4]:   # a copy: a scanned Point is shared by the sign changes on either side
+        if polished is not None and polished[4]:   # a copy: a scanned Point is shared by both adjacent sign changes
             p = dataclasses.replace(p, **dict(zip(("k", "sigma", "kind", "modes"), polished[:4])))
         stable_side = "below" if b.growth > 0 else "above"
         growths = reproduced(material, h, root, p.flow, p.k, p.sigma, problem, nev, settings, own)
