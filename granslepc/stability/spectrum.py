@@ -203,7 +203,11 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
         kinds[i] = ("spurious", kinds[i][1])
     shifted.update(moved)
     kept = [i for i in kept if i not in moved]
-    last = refinement.walks(setup, fine, [i for i in kept[:nev] if kinds[i][0] == "unresolved"], segment, options)
+    last, checked = {}, set()   # the unresolved modes that walk into the continuum, until none takes a reported place
+    while unchecked := [i for i in [j for j in kept if j not in last][:nev] if kinds[i][0] == "unresolved"
+                        and i not in checked]:
+        checked |= set(unchecked)
+        last.update(refinement.walks(setup, fine, unchecked, segment, options))
     for i in last:
         kinds[i] = ("continuum", kinds[i][1])
     walked.update(last)
