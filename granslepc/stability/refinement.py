@@ -69,13 +69,14 @@ def moves_with_target(setup: Setup, fine: Level, which, options: dict) -> dict:
 
 
 def suspects(fine: Level, kinds, kept, nev: int, segment, history, exclude) -> list:
-    """The spurious eigenpairs of `fine` right of the nev-th kept mode (of all, where fewer are kept) whose error
-    is below SUSPECT times their distance to the continuum and has not stalled (not in `exclude`), rightmost first,
+    """The spurious eigenpairs of `fine` right of the nev-th kept mode (of all, where fewer are kept), and those
+    that their error does not yet isolate from the segment (kind continuum with an error), whose error is below
+    SUSPECT times their distance to the continuum and has not stalled (not in `exclude`), rightmost first,
     nev + SPARE at most: perhaps modes that n does not yet resolve (the rightmost of h 21, nubar 0.35, k 0.1585
     disagree in eigenfunction between n 267 and 400 and are physical at n 4557), followed in n like unresolved
     ones."""
     floor = fine.sigma[kept[nev - 1]].real if len(kept) >= nev else -math.inf
-    out = [i for i, (kind, error) in enumerate(kinds) if kind == "spurious" and i not in exclude
+    out = [i for i, (kind, error) in enumerate(kinds) if kind in ("spurious", "continuum") and i not in exclude
            and fine.sigma[i].real > floor and math.isfinite(error)
            and error < SUSPECT * distance_to_continuum(fine.sigma[i], segment)
            and stalls(fine.sigma[i], error, history) < STALLS]
@@ -111,7 +112,9 @@ def grown(probe: Level, fine: Level, suspects, kinds, segment, sigma_tol, sigma_
     """Each suspect i of `fine` against its counterpart in the probe at the raised n: True where it does not walk
     into the continuum (its distance to the segment falling by WALK in this one step, as an image of the
     continuum's does: h 12.8, nubar 0.2288, k 0.625, -0.29955 + 0.05534i at n 300, -0.30054 + 0.03976i at 450) and
-    the two now agree in eigenfunction (a mode) or its error has not stalled at STALLS successive steps."""
+    the two now agree in eigenfunction (a mode, even one that its error does not yet isolate from the segment: h 21,
+    nubar 0.35, k 0.1585 on the settled map, -0.7595 + 0.1238i at n 400, -0.7480 + 0.1100i at 600, error 0.018
+    against a distance 0.110, physical at n 3038) or its error has not stalled at STALLS successive steps."""
     if not (probe.sigma and suspects):
         return {i: False for i in suspects}
     judged = classify(probe, subset(fine, suspects), segment, sigma_tol, sigma_floor)
@@ -121,7 +124,8 @@ def grown(probe: Level, fine: Level, suspects, kinds, segment, sigma_tol, sigma_
         kind, error = judged[j]
         walking = (distance_to_continuum(probe.sigma[j], segment)
                    <= WALK * distance_to_continuum(fine.sigma[i], segment))
-        out[i] = not walking and (kind in ("physical", "unresolved") or kind == "spurious" and (
+        out[i] = not walking and (kind in ("physical", "unresolved") or kind == "continuum" and math.isfinite(error)
+                                  or kind == "spurious" and (
             error <= CONVERGING * kinds[i][1] or stalls(fine.sigma[i], kinds[i][1], history) + 1 < STALLS))
     return out
 
