@@ -18,6 +18,8 @@ SIGMA_B = 0.0589805999857 + 0.0716660664630j   # point B, k 0.2 (known to 1e-10)
 H30 = (22.642116034424763, 0.014208774017181978)    # h 30, nubar 0.1 (inverse.solve)
 H16 = (21.984196640751794, 0.04032971212099576)     # h 16, nubar 0.3: T0 ~ 0.002 at the surface
 H16_DENSE = (21.642059766907078, 0.05728961157557803)   # h 16, nubar 0.4: T0 4e-5 at the surface (inverse.solve)
+H16_SHARP = (21.332752776413773, 0.07420577119568643)   # h 16, nubar 0.45: nu0 e-folds in 5e-6 d at the surface
+H21_SHARP = (21.977478020826833, 0.04284884059807523)   # h 21, nubar 0.4: ... in 9e-7 d
 
 
 def layered(z_max=80.0, z_h=16.0, share=0.5):
@@ -126,6 +128,37 @@ def test_long_wave_at_a_sharp_free_surface_converges_at_the_design_order():
     steps = np.abs(np.diff(adapted))
     orders = np.log(steps[:-1] / steps[1:]) / np.log(ns[2:] / ns[1:-1])
     assert np.all((orders > 7) & (orders < 9.5)) and steps[-1] < 2e-10
+
+
+def shortest_e_folding(theta_nu) -> float:
+    """min over z of nu0 / |nu0'| where nu0 > 1e-3 max nu0, by differences on 2e6 points across the surface."""
+    f = flow(*theta_nu)
+    z = f.h + np.linspace(-2e-3, 2e-3, 2_000_001)
+    nu = f.profiles(z)["nu0"]
+    rate = np.abs(np.diff(np.log(nu)) / np.diff(z))
+    return 1 / np.max(rate[np.sqrt(nu[1:] * nu[:-1]) > 1e-3 * f.nu_max])
+
+
+@pytest.mark.parametrize("theta_nu, k", [(H16_SHARP, 0.0251), (H21_SHARP, 0.1)])
+def test_cores_resolve_the_sharpest_free_surfaces(theta_nu, k):
+    """The map is resampled on its own points until it settles: its narrowest cores come within 3 e-folding
+    lengths of nu0 at the surface (measured 2.1 and 2.4). With two samplings and a floor of 1e-6 z_h they were
+    16 and 160 e-folding lengths wide (8.2e-5 d at h 16 and 2.1e-5 d at h 21)."""
+    setup = domain.Setup.of(StabilityProblem(flow(*theta_nu), k, real=True), "fd", 8, None, None, "adapted")
+    assert setup.mapping.widths.min() < 3 * shortest_e_folding(theta_nu)
+
+
+def test_sharpest_free_surfaces_converge_at_the_design_order():
+    """h 16, nubar 0.45, k 0.0251 (the mode -0.0728386 + 0.5635420 i) and h 21, nubar 0.4, k 0.1 (-0.5585605 +
+    0.4180646 i), FD order 8: at h 16 the steps fall at order 8 from n 1350 (1.1e-6, 3.9e-8, 1.7e-9 at n 2025, 3038,
+    4557; on the unsettled map 1.0e-2, 4.6e-3, 5.7e-4), at h 21 to 5e-10 by n 4557 (4.5e-5 before: the mode was
+    `unresolved` by the default run)."""
+    ns = np.array([1350, 2025, 3038, 4557])
+    steps = np.abs(np.diff(sigmas(H16_SHARP, -0.0728386 + 0.5635420j, ns, "adapted", k=0.0251)))
+    orders = np.log(steps[:-1] / steps[1:]) / np.log(ns[2:] / ns[1:-1])
+    assert np.all((orders > 7) & (orders < 9.5)) and steps[-1] < 3e-9
+    h21 = sigmas(H21_SHARP, -0.5585605 + 0.4180646j, ns[-2:], "adapted", k=0.1)
+    assert abs(h21[1] - h21[0]) < 1e-9
 
 
 def test_cli_grid_option(tmp_path):

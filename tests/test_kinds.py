@@ -244,6 +244,23 @@ def test_only_a_physical_mode_overtakes_a_margin(monkeypatch):
         assert (found and found["k"]) == expected
 
 
+def test_an_image_that_takes_a_walked_images_place_is_walked_too():
+    """h 10, nubar 0.3, k 0.01585, nev 2, sigma_tol 1e-6 (the stationary-boundary sweep's h 10 rows, issue 21): at
+    n 600 the second reported place is an image of the continuum (-0.0232 + 0.0064i) and, once it has walked,
+    a second one (-0.0717 + 0.0191i, Im 0.0191, 0.0139, 0.0097 at n 600, 900, 1350), which was reported
+    `unresolved` (error 8e-3) and left the flow `not converged`; now both walk and the second mode is the
+    isolated one beyond them, physical."""
+    problem = StabilityProblem(inverse.solve(Material(), 10.0, 0.3), 0.01585)
+    s = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6))
+    assert [m.physical for m in s.modes] == [True, True], [(m.sigma, m.kind, m.error) for m in s.modes]
+    images = [m for m in s.rejected if m.kind == "continuum" and m.evidence and abs(m.sigma - (-0.0717 + 0.0191j))
+              < 2e-3]
+    assert len(images) == 1, s.rejected
+    gaps = [continuum.distance_to_continuum(v, s.continuum) for _, v in images[0].evidence]
+    assert len(gaps) == 3 and gaps[2] < gaps[1] < gaps[0] and gaps[2] <= refinement.WALK * gaps[0], gaps
+    assert all(abs(m.sigma - images[0].sigma) > 0.05 for m in s.modes)
+
+
 @pytest.mark.slow
 def test_a_mode_whose_error_rises_once_is_followed_until_it_converges():
     """h 10, nubar 0.4, k 0.2512, sigma_tol 1e-6 (the stationary-boundary sweep, issue 21): the leading mode's

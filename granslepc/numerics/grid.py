@@ -12,6 +12,8 @@ import numpy as np
 
 from ..errors import InputError
 
+CORE_FLOOR = 1e-8   # z_h: the narrowest cluster core of AdaptedMap.of (1e-6 z_h until 2026-12-25 bound at the
+                    # sharpest free surfaces: cores 24-38 times nu0's e-folding length at h 21-30, 1e-6 d)
 
 @dataclasses.dataclass(frozen=True)
 class MalikMap:
@@ -67,8 +69,8 @@ class AdaptedMap:
     def of(cls, z_max: float, z_h: float, z, cumulative, share: float = 0.5, count: int = 16) -> "AdaptedMap":
         """`count` clusters at the quantiles of a cumulative monitor (non-decreasing, not constant; e.g. the
         total variation of log profiles), sampled at increasing heights z covering [0, z_max]; each core
-        as wide as the spacing of its neighbours, at least 1e-6 z_h (the layers' scale, not z_max's: at long
-        waves z_max ~ 15 / k would widen the cores beyond a sharp free surface's e-folding length)."""
+        as wide as the spacing of its neighbours, at least CORE_FLOOR z_h (the layers' scale, not z_max's: at
+        long waves z_max ~ 15 / k would widen the cores beyond a sharp free surface's e-folding length)."""
         z, cumulative = np.asarray(z, dtype=float), np.asarray(cumulative, dtype=float)
         if not (z.ndim == 1 and z.shape == cumulative.shape and np.all(np.diff(z) > 0) and z[0] <= 0
                 and z[-1] >= z_max and np.all(np.isfinite(cumulative)) and np.all(np.diff(cumulative) >= 0)
@@ -79,7 +81,7 @@ class AdaptedMap:
             raise InputError(f"the adapted map needs count >= 2 clusters, got {count!r}")
         levels = cumulative[0] + (np.arange(count) + 0.5) / count * (cumulative[-1] - cumulative[0])
         centres = np.clip(np.interp(levels, cumulative, z), 0.0, z_max)
-        widths = np.maximum(np.gradient(centres), 1e-6 * z_h)
+        widths = np.maximum(np.gradient(centres), CORE_FLOOR * z_h)
         return cls(z_max, z_h, share, centres, widths)
 
     @functools.cached_property

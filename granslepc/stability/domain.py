@@ -6,6 +6,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import functools
+import logging
 import math
 
 import numpy as np
@@ -15,6 +16,8 @@ from .. import ranges
 from ..numerics import discretization, eigensolvers, grid, multidomain
 from ..settings import GRID
 from .problem import StabilityProblem
+
+log = logging.getLogger(__name__)
 
 SURFACE_LEVELS = (0.99, 0.9, 0.5, 1e-2, 1e-4)  # nu0 / max nu0 at the 'mdcheb' interfaces of the surface layer
 BULK_LENGTH = 4.0         # d: the longest 'mdcheb' subdomain below the surface layer
@@ -26,6 +29,8 @@ GRIDS = ranges.CHOICES["grid"]
 ADAPTED_SHARE = 0.5       # share of the points that follow the base flow on the adapted grid
 ADAPTED_DILUTE = 1e-3     # nu0 / max nu0 below which the monitor no longer follows the density's fall
 ADAPTED_CLUSTERS = 16     # the clusters they form
+ADAPTED_SETTLED = 1e-2    # a map is settled when resampling moves no centre by more than this share of its width
+ADAPTED_TRIES = 12        # resamplings of the profiles after which an unsettled adapted map is used as it is
 ASSEMBLED_KEPT = 3        # matrices a Setup keeps (a refinement's fine and coarse levels and one before)
 
 
@@ -51,14 +56,23 @@ def monitored(flow, z) -> np.ndarray:
 
 def adapted_map(flow, z_max: float, z_h: float) -> grid.AdaptedMap:
     """The map of `flow` on [0, z_max]: ADAPTED_SHARE of the points in ADAPTED_CLUSTERS clusters along
-    flow_variation, the rest at the Malik map's density (z_h). The variation is sampled twice: on uniform and
-    Malik points, then also on the first map's points (they resolve the layers that it found)."""
+    flow_variation, the rest at the Malik map's density (z_h). The variation is sampled on uniform and Malik
+    points, then also on each map's points (they resolve the layers that it found), until a map after the
+    first is settled: the next one moves no centre by more than ADAPTED_SETTLED of its core's width (the second
+    map where the layers are smooth; the fourth to sixth at free surfaces where nu0 e-folds in 1e-6 to 1e-5 d;
+    the last of ADAPTED_TRIES otherwise)."""
     s = np.linspace(-1.0, 1.0, 4001)
     z = np.union1d(z_max * (s + 1) / 2, grid.MalikMap(z_max, z_h)(s)[0])
-    for _ in range(2):
-        mapping = grid.AdaptedMap.of(z_max, z_h, z, flow_variation(flow, z), ADAPTED_SHARE, ADAPTED_CLUSTERS)
-        z = np.union1d(z, mapping(s)[0])
-    return mapping
+    maps = []
+    for _ in range(ADAPTED_TRIES):
+        maps.append(grid.AdaptedMap.of(z_max, z_h, z, flow_variation(flow, z), ADAPTED_SHARE, ADAPTED_CLUSTERS))
+        if len(maps) > 2 and np.all(np.abs(maps[-1].centres - maps[-2].centres) <= ADAPTED_SETTLED * maps[-2].widths):
+            return maps[-2]
+        z = np.union1d(z, maps[-1](s)[0])
+    log.warning("the adapted grid of the flow h = %g, nubar = %g did not settle in %d resamplings of its profiles: "
+                "the last one is used (refinement still measures each eigenvalue's error)", flow.h, flow.nubar,
+                ADAPTED_TRIES)
+    return maps[-1]
 
 
 @dataclasses.dataclass(frozen=True)
