@@ -12,8 +12,9 @@ import numpy as np
 
 from ..errors import InputError
 
-CORE_FLOOR = 1e-8   # z_h: the narrowest cluster core of AdaptedMap.of (1e-6 z_h until 2026-12-25 bound at the
-                    # sharpest free surfaces: cores 24-38 times nu0's e-folding length at h 21-30, 1e-6 d)
+CORE_FLOOR = 1e-8   # z_h: the narrowest cluster core of AdaptedMap.of (1e-6 z_h until 2026-12-25 held the settled
+                    # map's cores at 24 and 38 times nu0's e-folding length, 9e-7 and 8e-7 d, at h 21 and 30)
+
 
 @dataclasses.dataclass(frozen=True)
 class MalikMap:

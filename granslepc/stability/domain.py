@@ -59,7 +59,7 @@ def adapted_map(flow, z_max: float, z_h: float) -> grid.AdaptedMap:
     flow_variation, the rest at the Malik map's density (z_h). The variation is sampled on uniform and Malik
     points, then also on each map's points (they resolve the layers that it found), until a map after the
     first is settled: the next one moves no centre by more than ADAPTED_SETTLED of its core's width (the second
-    map where the layers are smooth; the fourth to sixth at free surfaces where nu0 e-folds in 1e-6 to 1e-5 d;
+    map where the layers are smooth; the third to fifth at free surfaces where nu0 e-folds in 1e-6 to 5e-5 d;
     the last of ADAPTED_TRIES otherwise)."""
     s = np.linspace(-1.0, 1.0, 4001)
     z = np.union1d(z_max * (s + 1) / 2, grid.MalikMap(z_max, z_h)(s)[0])
