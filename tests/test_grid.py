@@ -143,7 +143,7 @@ def shortest_e_folding(theta_nu) -> float:
 def test_cores_resolve_the_sharpest_free_surfaces(theta_nu, k):
     """The map is resampled on its own points until it settles: its narrowest cores come within 3 e-folding
     lengths of nu0 at the surface (measured 2.1 and 2.4). With two samplings and a floor of 1e-6 z_h they were
-    16 and 160 e-folding lengths wide (8.2e-5 d at h 16 and 2.1e-5 d at h 21)."""
+    16 and 160 e-folding lengths wide (8.2e-5 d at h 16 and 1.4e-4 d at h 21)."""
     setup = domain.Setup.of(StabilityProblem(flow(*theta_nu), k, real=True), "fd", 8, None, None, "adapted")
     assert setup.mapping.widths.min() < 3 * shortest_e_folding(theta_nu)
 
