@@ -275,6 +275,21 @@ def test_petsc_lu_pattern_and_fallback(is_real, target, caplog):
 
 
 @pytest.mark.scalar
+def test_the_residual_is_relative_to_the_eigenvalue_even_from_a_target_next_to_it():
+    """A refinement aims 1e-4 |sigma| off the previous value: the residual reported is ||A x - sigma B x|| /
+    (|sigma| ||x||) in both builds, not relative to sigma - target (the real build's real equivalent form solves
+    for sigma - target: 1e4 times more)."""
+    import scipy.sparse as sps
+    A = sps.csr_matrix(np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 2.0]]))
+    B = sps.identity(3, format="csr")
+    pairs = eigensolvers.solve_sparse(A, B, 1, 1j + 1e-9 * (1 + 1j), nev=1)
+    x, sigma = pairs.vectors[:, 0], pairs.values[0]
+    assert abs(sigma - 1j) < 1e-12, sigma
+    assert pairs.residuals[0] < 1e-14, pairs.residuals
+    assert np.linalg.norm(A @ x - sigma * (B @ x)) / (abs(sigma) * np.linalg.norm(x)) < 1e-14
+
+
+@pytest.mark.scalar
 def test_a_mumps_relaxation_reaches_the_factor_and_leaves_the_options_as_they_were(is_real):
     """eigensolvers._solved with ICNTL(14) = MUMPS_RELAXATIONS[0], as a factorisation short of working space is
     redone (the complex channel at n_y 12, n_z 100 on 2 ranks: test_mpi's W-sweep): this solve's factor holds it

@@ -214,7 +214,9 @@ def solve_sparse(A: sps.csr_matrix, B: sps.csr_matrix, n_fields: int, target: co
     values, vectors, residuals = [], [], []
     for i in range(nconv):
         value = complex(eps.getEigenpair(i, vr, vi))
-        residual = eps.computeError(i, SLEPc.EPS.ErrorType.RELATIVE)
+        # relative to the eigenvalue of the pencil: the real equivalent form's is sigma - target
+        residual = eps.computeError(i, SLEPc.EPS.ErrorType.ABSOLUTE) / max(abs(target + value), 1e-300) \
+            if equivalent else eps.computeError(i, SLEPc.EPS.ErrorType.RELATIVE)
         scatter.scatter(vr, full, PETSc.InsertMode.INSERT, PETSc.ScatterMode.FORWARD)
         vec = full.getArray().copy().astype(complex)
         if is_real and value.imag != 0:
