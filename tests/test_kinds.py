@@ -279,14 +279,36 @@ def test_a_thick_dense_flows_rightmost_modes_are_found_where_n_400_does_not_reso
     """h 21, nubar 0.35, k 0.1585 (issue 21 item 3): at n 400 every candidate's eigenfunction disagrees with
     n 267's, so the finder reported only a mode far left (-2.030 + 1.854i) or none; the spurious candidates
     right of the modes that lie well off the continuum are followed in n, and the two rightmost modes are
-    physical, the same that a run starting at n 2025 finds (to their errors)."""
+    physical, the same that a run starting at n 2025 finds and mdcheb's refinement of them (to their errors). The
+    first, -0.09395 + 0.18566i, only the mdcheb scout holds (2026-12-25; the FD scout's rightmost was the second,
+    -0.18607 + 0.14093i)."""
     problem = StabilityProblem(inverse.solve(Material(), 21.0, 0.35), 0.1585)
     s = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6))
     start = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6, n=2025))
-    assert [m.physical for m in s.modes] == [True, True] == [m.physical for m in start.modes], (s.modes, start.modes)
-    for a, b in zip(s.modes, start.modes):
+    cheb = spectrum.compute(problem, 2, settings.Settings(method="mdcheb", n=400, sigma_tol=1e-6),
+                            near=[m.sigma for m in s.modes])
+    assert [m.physical for m in s.modes] == [True, True] == [m.physical for m in start.modes] == \
+        [m.physical for m in cheb.modes], (s.modes, start.modes, cheb.modes)
+    for a, b, c in zip(s.modes, start.modes, cheb.modes):
         assert abs(a.sigma - b.sigma) <= 2 * max(a.error, b.error) + 1e-10, (a.sigma, b.sigma)
-    assert -0.2 < s.modes[0].sigma.real < -0.17, s.modes[0].sigma
+        assert abs(a.sigma - c.sigma) <= 2 * max(a.error, c.error) + 1e-10, (a.sigma, c.sigma)
+    assert -0.1 < s.modes[0].sigma.real < -0.09 and -0.2 < s.modes[1].sigma.real < -0.17, s.modes
+
+
+@pytest.mark.slow
+def test_a_thick_flows_long_wave_mode_that_the_fd_scout_does_not_hold_is_found():
+    """h 30, nubar 0.25, k 0.0579 (issue 21 item 3): the second mode -0.04403 + 0.18776i has no eigenvalue of the
+    FD scout near it at n 100 to 225 (nearest -0.075 + 1.161i at 225: its points thin out over the dilute layer
+    up to z_max 259); the mdcheb scout holds it from n 160 on, and the finder reports it, physical, equal to
+    mdcheb's refinement of it (the second discretization) to their errors (mdcheb's: 1.8e-7)."""
+    problem = StabilityProblem(inverse.solve(Material(), 30.0, 0.25), 0.0579)
+    s = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6))
+    assert [m.physical for m in s.modes] == [True, True], s.modes
+    second = s.modes[1]
+    cheb = spectrum.compute(problem, 1, settings.Settings(method="mdcheb", n=400, sigma_tol=1e-6),
+                            near=[second.sigma]).modes[0]
+    assert cheb.physical and abs(second.sigma - cheb.sigma) <= 2 * max(second.error, cheb.error), (second, cheb)
+    assert abs(second.sigma - (-0.04403 + 0.18776j)) < 1e-4 and -0.004 < s.modes[0].sigma.real < -0.003, s.modes
 
 
 @pytest.mark.slow

@@ -30,6 +30,11 @@ from .grid import MalikMap, chain_rule
 MIN_POINTS = 6  # Chebyshev points of one subdomain, its two ends included
 
 
+def minimum_points(subdomains: int) -> int:
+    """The fewest nodes of that many subdomains: MIN_POINTS each, the interface nodes shared."""
+    return subdomains * (MIN_POINTS - 1) + 1
+
+
 @dataclasses.dataclass(frozen=True)
 class Subdomains:
     """[0, z_max] split at `interfaces` (increasing, inside (0, z_max)); z_h: the map of the last subdomain;
@@ -66,8 +71,8 @@ class Subdomains:
         """Points of each subdomain (the shared interface nodes counted in both) for n nodes in all: the n - 1
         intervals in proportion to the weights (largest remainders), MIN_POINTS - 1 at least."""
         m = len(self.edges) - 1
-        if not isinstance(n, (int, np.integer)) or n < m * (MIN_POINTS - 1) + 1:
-            raise InputError(f"n must be an integer >= {m * (MIN_POINTS - 1) + 1} for {m} subdomains "
+        if not isinstance(n, (int, np.integer)) or n < minimum_points(m):
+            raise InputError(f"n must be an integer >= {minimum_points(m)} for {m} subdomains "
                              f"({MIN_POINTS} points each), got {n!r}")
         spare = n - 1 - m * (MIN_POINTS - 1)
         weights = np.asarray(self.weights or np.ones(m), dtype=float)

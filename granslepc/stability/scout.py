@@ -1,6 +1,6 @@
-"""The scout of stability.spectrum (its step 1): candidate eigenvalues from every eigenvalue of a small dense FD
-discretization, off the continuous spectrum, and the scout raised while its new candidates change the reported
-modes."""
+"""The scout of stability.spectrum (its step 1): candidate eigenvalues from every eigenvalue of two small dense
+discretizations (FD and mdcheb), off the continuous spectrum, and the scout raised while its new candidates
+change the reported modes."""
 from __future__ import annotations
 
 import dataclasses
@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..numerics import eigensolvers
+from ..numerics import eigensolvers, multidomain
 from ..settings import SCOUT_N
 from .continuum import distance_to_continuum, in_continuum
 from .domain import Setup
@@ -24,26 +24,39 @@ RESCOUT_SAME = 0.05       # a scout candidate closer than this (relative) to a n
 
 def candidates(setup: Setup, segment, count: int, n: int = SCOUT_N, order: int = SCOUT_ORDER,
           right_of: float = -math.inf, isolated: int = 0, cache: dict | None = None) -> list[complex]:
-    """Candidate eigenvalues: the `count` rightmost eigenvalues (with Re > right_of) of a dense FD
-    discretization (QZ at n, no eigenvectors) that are off the continuum segment and not motionless (sigma = 0),
+    """Candidate eigenvalues: those of the FD scout (_scouted) at n, then those of the 'mdcheb' scout at n that
+    are not known to RESCOUT_SAME among them (its subdomains follow the free surface: at thick dense flows it
+    holds long-wave modes of the dilute layer that FD needs twice n for; h 30, nubar 0.25, k 0.0579:
+    -0.044 + 0.188i, nearest FD eigenvalue at n 225 -0.075 + 1.161i, mdcheb at n 160 -0.041 + 0.201i). Transverse
+    problems are scouted in the real formulation (the same eigenvalues; real QZ is about 4x cheaper). cache:
+    {(method, n): eigenvalues} shared by the scouts of one run."""
+    fold = setup.problem.mirror_symmetric     # the conjugate pairs: one of each
+    if fold and not setup.problem.real:
+        setup = dataclasses.replace(setup, problem=dataclasses.replace(setup.problem, real=True))
+    cache = {} if cache is None else cache
+    found = _scouted(setup, "fd", order, segment, count, n, right_of, isolated, fold, cache)
+    cheb = setup if setup.method == "mdcheb" else Setup.of(setup.problem, "mdcheb", order, setup.z_max, None)
+    least = int(math.ceil(GROWTH * multidomain.minimum_points(len(cheb.interfaces) + 1)))  # its n / GROWTH too
+    more = _scouted(cheb, "mdcheb", None, segment, count, max(n, least), right_of, isolated, fold, cache)
+    return found + [s for s in more if not known(s, found, RESCOUT_SAME)]
+
+
+def _scouted(setup: Setup, method: str, order, segment, count, n, right_of, isolated, fold, cache) -> list:
+    """The `count` rightmost eigenvalues (with Re > right_of) of a dense discretization (QZ at n, no
+    eigenvectors) that are off the continuum segment and not motionless (sigma = 0),
     one of each conjugate pair (Im >= 0). On the stable side (Re < 0) a candidate must also be reproduced at
     n / GROWTH (computed only then) to better than its distance to the segment: the crowd's images wander at
     this resolution, isolated modes do not. Everything right of 0 is a candidate. Beyond them, the `isolated`
     rightmost eigenvalues that n / GROWTH reproduces to REPRODUCED times their distance to the segment (an
     isolated mode far left of a crowd of images that fills the count). Spurious candidates are sorted out by
-    the refinement. Transverse problems are scouted in the real formulation (the same eigenvalues; real QZ is
-    about 4x cheaper). cache: {n: eigenvalues} shared by the scouts of one run."""
-    fold = setup.problem.mirror_symmetric     # the conjugate pairs: one of each
-    if fold and not setup.problem.real:
-        setup = dataclasses.replace(setup, problem=dataclasses.replace(setup.problem, real=True))
-    cache = {} if cache is None else cache
-
+    the refinement."""
     def eigenvalues(size):
-        if size not in cache:
-            _, A, B, _ = setup.matrices(size, "fd", order)
-            cache[size] = np.array([complex(s.real, abs(s.imag) if fold else s.imag)
-                                    for s in eigensolvers.solve_dense(A, B, vectors=False).values if abs(s) > 1e-8])
-        return cache[size]
+        if (method, size) not in cache:
+            _, A, B, _ = setup.matrices(size, method, order)
+            cache[method, size] = np.array([complex(s.real, abs(s.imag) if fold else s.imag)
+                                            for s in eigensolvers.solve_dense(A, B, vectors=False).values
+                                            if abs(s) > 1e-8])
+        return cache[method, size]
 
     candidates, extra = [], []
     for s in sorted(eigenvalues(n), key=lambda s: -s.real):

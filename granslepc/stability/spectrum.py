@@ -5,8 +5,9 @@ The dilute far field gives a continuous spectrum: the real segment [sigma_c, 0] 
 accumulates at 0. A shift-and-invert aimed at the real axis near 0 drowns in it, so :func:`compute`
 works in three steps:
 
-1. scout: every eigenvalue of a small dense discretization (FD of order SCOUT_ORDER at SCOUT_N points, QZ);
-   those off the continuum segment, rightmost first, are the candidates (or the caller's `near` points,
+1. scout: every eigenvalue of two small dense discretizations (FD of order SCOUT_ORDER on the grid of the
+   refinement, and mdcheb, at SCOUT_N points, QZ); those off the continuum segment, rightmost first, are the
+   candidates (or the caller's `near` points,
    e.g. the previous solution of a sweep, or one explicit `target`); the scout is raised by GROWTH (up to
    SCOUT_LEVELS resolutions) while its new candidates change the reported modes;
 2. refine: SLEPc shift-and-invert at each candidate (a complex target: the isolated mode is nearer than any

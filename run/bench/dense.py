@@ -72,6 +72,10 @@ out (56 CPU s at h 12.8 unprofiled; 47 s solving each from the guess table). Eac
 from the table by the rank that computes its relation: `mpirun -n 2 dense.py critical 12.8` **266 s** on the
 idle machine (load 0.9 before, 2.0 after; 266 CPU s per rank): margins 0.084174 (k_c 0.15541, Im sigma
 0.077514) and 0.298190 (k_c 0.13874, Im sigma 0.05162), propagating: the 300 s goal is met.
+2026-12-25, idle machine: with the settled grid and two finder fixes (commit 1d91b64) 202 s (202 CPU s per rank);
+with the mdcheb scout beside FD's (it holds modes that FD's scout at 100-225 points does not, e.g. h 30, nubar
+0.25, k 0.0579's second mode) 244 s (243 CPU s per rank); the same margins and digits. `dense.py modes`: dense-h16
+6.0 s (was 5.8), stationary-h12.8 3.4 (3.2), thick-h30 4.3 (3.4), the same modes.
 """
 import sys
 import time
