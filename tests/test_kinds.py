@@ -244,6 +244,19 @@ def test_only_a_physical_mode_overtakes_a_margin(monkeypatch):
         assert (found and found["k"]) == expected
 
 
+def test_a_pending_mode_whose_error_rises_to_its_distance_has_stalled_and_is_kept():
+    """refinement.probed, as grown judges a suspect: a pending mode (-1 + 0.1i, error 0.008: isolated from the
+    real segment within ten times its error) whose counterpart at the raised n is -1 + 0.09i (error 0.01: no
+    longer isolated, but not walking into the segment) has stalled; one at -1 + 0.07i walks (its distance fell
+    by more than WALK) and is dropped; one at -1 + 0.098i has improved."""
+    segment = np.array([-6.0 + 0j, 0j])
+    fine = _level([-1 + 0.1j], 300)
+    kinds = [("unresolved", 0.008)]
+    verdicts = {s: refinement.probed(_level([s], 450), fine, [0], kinds, segment, 1e-8, 0.0)[0]
+                for s in (-1 + 0.09j, -1 + 0.07j, -1 + 0.098j)}
+    assert verdicts == {-1 + 0.09j: "stalled", -1 + 0.07j: "spurious", -1 + 0.098j: "improved"}, verdicts
+
+
 def test_an_image_that_takes_a_walked_images_place_is_walked_too():
     """h 10, nubar 0.3, k 0.01585, nev 2, sigma_tol 1e-6 (the stationary-boundary sweep's h 10 rows, issue 21): at
     n 600 the second reported place is an image of the continuum (-0.0232 + 0.0064i) and, once it has walked,

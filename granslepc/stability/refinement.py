@@ -7,8 +7,6 @@ from __future__ import annotations
 import functools
 import math
 
-import numpy as np
-
 from ..settings import Settings
 from .continuum import distance_to_continuum
 from .domain import Setup
@@ -132,16 +130,20 @@ def grown(probe: Level, fine: Level, suspects, kinds, segment, sigma_tol, sigma_
 
 def probed(probe: Level, fine: Level, pending, kinds, segment, sigma_tol, sigma_floor) -> dict:
     """Each pending mode i of `fine` against its counterpart in the probe at the raised n: 'spurious' (the
-    two resolutions disagree, as classify judges), 'improved' (moved by at most CONVERGING times its error:
-    raising pays) or 'stalled'."""
+    two resolutions disagree, as classify judges, or the counterpart lies on the segment or walks into it as in
+    grown), 'improved' (moved by at most CONVERGING times its error: raising pays) or 'stalled'. A counterpart
+    whose error no longer isolates it from the segment, but which does not walk into it, has stalled (its error
+    rose, as it can once before the asymptotic rate), as grown follows such a one; it is not dropped."""
     if not probe.sigma:
         return {i: "spurious" for i in pending}
     judged = classify(probe, subset(fine, pending), segment, sigma_tol, sigma_floor)
     out = {}
     for i in pending:
-        j = int(np.argmin(np.abs(np.array(probe.sigma) - fine.sigma[i])))
+        j = nearest(probe.sigma, fine.sigma[i])
         kind, error = judged[j]
-        out[i] = ("spurious" if kind in ("spurious", "continuum")
+        walking = (distance_to_continuum(probe.sigma[j], segment)
+                   <= WALK * distance_to_continuum(fine.sigma[i], segment))
+        out[i] = ("spurious" if kind == "spurious" or kind == "continuum" and (walking or not math.isfinite(error))
                   else "improved" if error <= CONVERGING * kinds[i][1] else "stalled")
     return out
 
