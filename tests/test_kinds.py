@@ -257,21 +257,43 @@ def test_a_pending_mode_whose_error_rises_to_its_distance_has_stalled_and_is_kep
     assert verdicts == {-1 + 0.09j: "stalled", -1 + 0.07j: "spurious", -1 + 0.098j: "improved"}, verdicts
 
 
-def test_an_image_that_takes_a_walked_images_place_is_walked_too():
+def test_an_image_that_takes_a_walked_images_place_is_not_reported():
     """h 10, nubar 0.3, k 0.01585, nev 2, sigma_tol 1e-6 (the stationary-boundary sweep's h 10 rows, issue 21): at
-    n 600 the second reported place is an image of the continuum (-0.0232 + 0.0064i) and, once it has walked,
-    a second one (-0.0717 + 0.0191i, Im 0.0191, 0.0139, 0.0097 at n 600, 900, 1350), which was reported
-    `unresolved` (error 8e-3) and left the flow `not converged`; now both walk and the second mode is the
-    isolated one beyond them, physical."""
+    n 600 the second reported place is an image of the continuum (-0.0232 + 0.0064i) and, once it has gone, a
+    second one (-0.0717 + 0.0191i, Im 0.0191, 0.0139 at n 600, 900), which was reported `unresolved` (error 8e-3)
+    and left the flow `not converged`. Now it is rejected as continuum (walked, or, followed to n 900 since
+    refinement.STALLED_FROM, no longer isolated from the segment by its error), and the second mode is the
+    isolated one beyond the images, physical."""
     problem = StabilityProblem(inverse.solve(Material(), 10.0, 0.3), 0.01585)
     s = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6))
     assert [m.physical for m in s.modes] == [True, True], [(m.sigma, m.kind, m.error) for m in s.modes]
-    images = [m for m in s.rejected if m.kind == "continuum" and m.evidence and abs(m.sigma - (-0.0717 + 0.0191j))
-              < 2e-3]
-    assert len(images) == 1, s.rejected
-    gaps = [continuum.distance_to_continuum(v, s.continuum) for _, v in images[0].evidence]
-    assert len(gaps) == 3 and gaps[2] < gaps[1] < gaps[0] and gaps[2] <= refinement.WALK * gaps[0], gaps
-    assert all(abs(m.sigma - images[0].sigma) > 0.05 for m in s.modes)
+    assert abs(s.modes[1].sigma - (-0.0871 + 0.5534j)) < 1e-3, s.modes
+    images = [m for m in s.rejected if m.kind == "continuum" and -0.08 < m.sigma.real < -0.07]
+    assert len(images) == 1 and images[0].sigma.imag < 0.015, s.rejected
+    gap = continuum.distance_to_continuum(images[0].sigma, s.continuum)
+    assert images[0].evidence or gap <= continuum.ISOLATION * images[0].error, images[0]
+
+
+@pytest.mark.slow
+def test_a_mode_that_stalls_twice_at_small_n_is_followed_until_it_converges():
+    """h 30, nubar 0.3, k 0.1585 continued from k 0.1 (the stationary-boundary sweep): the leading mode's error
+    stalls twice up to n 900 (3.7e-3 there), where it was given up and left the flow `not converged`; below
+    refinement.STALLED_FROM it is followed, and it converges to the mode that the scouted run finds, physical
+    (to their errors); a crowd's shadow at h 30, nubar 0.15, k 1 (-2.2239 + 0.0382i, stalled at n 600) followed
+    the same way is not reported."""
+    problem = StabilityProblem(inverse.solve(Material(), 30.0, 0.3), 0.1585)
+    tol = settings.Settings(sigma_tol=1e-6)
+    continued = spectrum.compute(problem, 1, tol, near=[-0.1180886 + 0.1197226j], rescout=True,
+                                 walk_spurious=False).modes[0]
+    scouted = spectrum.compute(problem, 1, tol).modes[0]
+    assert continued.physical and scouted.physical, (continued, scouted)
+    assert abs(continued.sigma - scouted.sigma) <= 2 * max(continued.error, scouted.error), (continued, scouted)
+    assert continued.n > 900, continued
+    dense = StabilityProblem(inverse.solve(Material(), 30.0, 0.15), 1.0)
+    modes = spectrum.compute(dense, 2, tol, near=[-0.7267 + 0.2284j, -1.1546 - 0.3627j], rescout=True,
+                             walk_spurious=False).modes
+    assert [m.physical for m in modes] == [True, True], modes
+    assert all(abs(m.sigma - (-2.2239 + 0.0382j)) > 0.05 for m in modes), modes
 
 
 @pytest.mark.slow

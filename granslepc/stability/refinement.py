@@ -15,7 +15,10 @@ from .levels import GROWTH, Level, classify, known, nearest, offset, solve_level
 WALK = 0.8                # a refinement whose distance to the segment falls at each of two steps in n, by this
                           # factor in all, walks into it: an image of the continuum (kind continuum, with the walk)
 CONVERGING = 0.5          # an error that falls by less than this factor at a step in n has stalled there
-STALLS = 2                # a mode whose error stalled at this many successive steps is not followed further
+STALLS = 2                # a mode whose error stalled at this many successive steps is not followed further ...
+STALLED_FROM = 2025       # ... once n reaches this: h 30, nubar 0.3, k 0.1585's -0.1158 + 0.1395i stalls twice
+                          # up to n 900 (error 3.7e-3) and converges later; h 30, nubar 0.15, k 1's -2.2239 +
+                          # 0.0382i, stalled at 600, is no eigenvalue (moves_with_target, at n 2025)
 REACH_LEVELS = 2          # the default bound n_max is passed (up to Settings.reach) where every pending mode's error,
                           # falling at its rate of the last step, meets the target within this many more steps
 SUSPECT = 1.0             # a spurious candidate right of the kept modes whose error is below this fraction of its
@@ -160,6 +163,12 @@ def bound(settings: Settings, fine: Level, pending, kinds, history) -> int:
         if not (math.isfinite(rate) and rate >= 1 / CONVERGING and error / rate ** REACH_LEVELS <= target):
             return settings.top
     return settings.reach
+
+
+def given_up(sigma: complex, error: float, history, n: int, stalled: int = 0) -> bool:
+    """Whether the pending mode at sigma is followed no further: its error stalled at STALLS successive steps
+    (`stalled` more: the probe's), at n >= STALLED_FROM."""
+    return n >= STALLED_FROM and stalls(sigma, error, history) + stalled >= STALLS
 
 
 def stalls(sigma: complex, error: float, history) -> int:

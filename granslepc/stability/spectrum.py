@@ -17,9 +17,9 @@ works in three steps:
    n_max (sigma_floor: a scale below which the error is absolute, e.g. near a stationary marginal mode).
    The modes above target are solved first at the raised n (a probe): one the probe finds spurious is
    dropped and the kept modes are chosen again; the other kept modes are solved at the raised n too unless
-   every pending mode's error has now failed to fall by CONVERGING at STALLS successive steps (an error can
-   rise once before the asymptotic rate: 1.2e-6 at n 600 after less at 400, then 7e-8 at 900), when the level
-   stays. Spurious candidates right of the kept modes whose error is below their distance to the continuum
+   every pending mode's error has now failed to fall by CONVERGING at STALLS successive steps at n >=
+   refinement.STALLED_FROM (an error can rise once before the asymptotic rate: 1.2e-6 at n 600 after less at
+   400, then 7e-8 at 900; or stall twice below n 900 and converge later), when the level stays. Spurious candidates right of the kept modes whose error is below their distance to the continuum
    (refinement.suspects: a dense flow's modes that n does not yet resolve) are probed at the raised n with them,
    and followed while they neither stall twice nor walk into the continuum (refinement.grown). A candidate (the
    scout's, a near point) right of every reported mode that the first n holds no eigenvalue near (refinement.lost:
@@ -159,7 +159,7 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
         kept = distinct(fine, kinds, sorted((i for i, (kind, _) in enumerate(kinds) if kind in (
             "physical", "unresolved")), key=lambda i: -fine.sigma[i].real))[:nev + refinement.SPARE]
         pending = [i for i in kept[:nev] if kinds[i][0] == "unresolved"
-                   and refinement.stalls(fine.sigma[i], kinds[i][1], history) < refinement.STALLS]
+                   and not refinement.given_up(fine.sigma[i], kinds[i][1], history, n)]
         shaky = [i for i in kept[:nev] if kinds[i][0] == "unresolved" and i not in tested and (
             len(levels) == 1 or refinement.stalls(fine.sigma[i], kinds[i][1], history))]   # first level, or stalled
         tested |= set(shaky)
@@ -180,7 +180,7 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
             continue   # the kept modes chosen again at this level without them
         found, partners, lost = refinement.located(setup, lost, raised, n, segment, options) if lost else ([], None, [])
         grown = refinement.grown(probe, fine, suspects, kinds, segment, sigma_tol, sigma_floor, history)
-        if not any(v == "improved" or refinement.stalls(fine.sigma[i], kinds[i][1], history) + 1 < refinement.STALLS
+        if not any(v == "improved" or not refinement.given_up(fine.sigma[i], kinds[i][1], history, raised, 1)
                    for i, v in verdicts.items()) and not any(grown.values()) and not found:
             break   # neither the pending modes' errors nor the suspects' fall: they stay as they are at this level
         followed = kept + [i for i in suspects if grown[i]]
