@@ -19,8 +19,9 @@ works in three steps:
    dropped and the kept modes are chosen again; the other kept modes are solved at the raised n too unless
    every pending mode's error has now failed to fall by CONVERGING at STALLS successive steps at n >=
    refinement.STALLED_FROM (an error can rise once before the asymptotic rate: 1.2e-6 at n 600 after less at
-   400, then 7e-8 at 900; or stall twice below n 900 and converge later), when the level stays. Spurious candidates right of the kept modes whose error is below their distance to the continuum
-   (refinement.suspects: a dense flow's modes that n does not yet resolve) are probed at the raised n with them,
+   400, then 7e-8 at 900; or stall twice below n 900 and converge later), when the level stays. Spurious
+   candidates right of the kept modes whose error is below their distance to the continuum (refinement.suspects:
+   a dense flow's modes that n does not yet resolve) are probed at the raised n with them,
    and followed while they neither stall twice nor walk into the continuum (refinement.grown). A candidate (the
    scout's, a near point) right of every reported mode that the first n holds no eigenvalue near (refinement.lost:
    its refinement fell into the continuum; h 30, nubar 0.24683, k 0.059) is solved again where n is raised

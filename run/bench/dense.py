@@ -74,7 +74,8 @@ idle machine (load 0.9 before, 2.0 after; 266 CPU s per rank): margins 0.084174 
 0.077514) and 0.298190 (k_c 0.13874, Im sigma 0.05162), propagating: the 300 s goal is met.
 2026-12-25, idle machine: with the settled grid and two finder fixes (commit 1d91b64) 202 s (202 CPU s per rank);
 with the mdcheb scout beside FD's (it holds modes that FD's scout at 100-225 points does not, e.g. h 30, nubar
-0.25, k 0.0579's second mode) 244 s (243 CPU s per rank); the same margins and digits. `dense.py modes`: dense-h16
+0.25, k 0.0579's second mode) 244 s (243 CPU s per rank); with stalled modes followed to n 2025 (commit 1c4dbf0)
+262 s (261 CPU s per rank); the same margins and digits. `dense.py modes`: dense-h16
 6.0 s (was 5.8), stationary-h12.8 3.4 (3.2), thick-h30 4.3 (3.4), the same modes.
 """
 import sys
