@@ -123,8 +123,7 @@ def grown(probe: Level, fine: Level, suspects, kinds, segment, sigma_tol, sigma_
     for i in suspects:
         j = nearest(probe.sigma, fine.sigma[i])
         kind, error = judged[j]
-        walking = (distance_to_continuum(probe.sigma[j], segment)
-                   <= WALK * distance_to_continuum(fine.sigma[i], segment))
+        walking = _walks_in_one_step(fine.sigma[i], probe.sigma[j], segment)
         out[i] = not walking and (kind in ("physical", "unresolved") or kind == "continuum" and math.isfinite(error)
                                   or kind == "spurious" and (
             error <= CONVERGING * kinds[i][1] or stalls(fine.sigma[i], kinds[i][1], history) + 1 < STALLS))
@@ -144,11 +143,16 @@ def probed(probe: Level, fine: Level, pending, kinds, segment, sigma_tol, sigma_
     for i in pending:
         j = nearest(probe.sigma, fine.sigma[i])
         kind, error = judged[j]
-        walking = (distance_to_continuum(probe.sigma[j], segment)
-                   <= WALK * distance_to_continuum(fine.sigma[i], segment))
+        walking = _walks_in_one_step(fine.sigma[i], probe.sigma[j], segment)
         out[i] = ("spurious" if kind == "spurious" or kind == "continuum" and (walking or not math.isfinite(error))
                   else "improved" if error <= CONVERGING * kinds[i][1] else "stalled")
     return out
+
+
+def _walks_in_one_step(before: complex, after: complex, segment) -> bool:
+    """Whether the distance to the segment fell by WALK from `before` (at n) to `after` (at the raised n), as an
+    image of the continuum's does in one step (grown, probed)."""
+    return distance_to_continuum(after, segment) <= WALK * distance_to_continuum(before, segment)
 
 
 def bound(settings: Settings, fine: Level, pending, kinds, history) -> int:
