@@ -56,3 +56,14 @@ def test_dense_solves_of_a_badly_scaled_pencil_give_its_eigenpairs():
             x = right * v    # (A, B) = D_l (A0, B0) D_r: x of (A0, B0) is D_r v
             assert np.linalg.norm(A0 @ x - sigma * (B0 @ x)) < 1e-12 * np.linalg.norm(x), sigma
     assert abs(pairs.values[0] - reference[3]) < 1e-13 * abs(reference[3])
+
+
+def test_the_dense_shift_and_invert_repeats_itself_whatever_was_solved_before():
+    """The same pencil and target give the same eigenpairs to the last bit after another pencil's solve
+    (eigensolvers.start_vector; ARPACK's own start vector carries its generator's state over between calls)."""
+    _, _, A, B, _ = _pencils()
+    A1, B1 = A[:40, :40] + np.eye(40), B[:40, :40]
+    first = eigensolvers.solve_dense(A, B, near=0.3 + 0.2j, nev=3)
+    eigensolvers.solve_dense(A1, B1, near=0.1, nev=2)
+    again = eigensolvers.solve_dense(A, B, near=0.3 + 0.2j, nev=3)
+    assert np.array_equal(first.values, again.values) and np.array_equal(first.vectors, again.vectors)

@@ -174,9 +174,9 @@ def test_a_thick_dense_flows_long_wave_mode_by_both_discretizations():
     """h 30, nubar 0.3, k 0.0603 (the stationary boundary's maximum there, issue 21 item 6): nu0 e-folds in 8e-7 d
     at the free surface. FD order 8 at n 4557 and 6836 agree to 1e-8 (measured 5.9e-9). mdcheb, aimed at the mode
     from n 600, resolves it at n 900 (its error 5.1e-9) and agrees with FD to 1e-8 (measured 2.9e-9). Its dense
-    shift-and-invert at n 600 gives one value from two targets to 1e-8 (measured 7e-11 to 1.2e-10 in a fresh
-    process, 1.9e-9 after the other solves of this test: ARPACK's start vector carries over between calls; 1.4e-5
-    on the pencil as assembled, before the equilibration), and SLEPc's sparse one on the same matrices to 1e-6 (measured 6.8e-8; 1.9e-4
+    shift-and-invert at n 600 gives one value from two targets to 1e-9 (measured 1.1e-10 whatever was solved
+    before, from its fixed start vector; 1.4e-5 on the pencil as assembled, before the equilibration), and
+    SLEPc's sparse one on the same matrices to 1e-6 (measured 6.8e-8; 1.9e-4
     with the density unknown nu^ / nu0, whose size at the surface, 1 / (8e-7 d) times the velocities', held
     the Krylov vectors' norm: problem.StabilityProblem.scaling)."""
     problem = StabilityProblem(inverse.solve(Material(), 30.0, 0.3), 0.0603, real=True)
@@ -188,7 +188,7 @@ def test_a_thick_dense_flows_long_wave_mode_by_both_discretizations():
     assert md.kind == "physical" and md.n == 900 and abs(md.sigma - fd[1]) < 1e-8, (md, fd)
     _, A, B, _ = Setup.of(problem, "mdcheb", 8, None, None).matrices(600)
     targets = [guess * (1 + 1e-4j), guess * (1 + 1e-3 + 1e-3j)]
-    for solve, agree in ((lambda t: eigensolvers.solve_dense(A, B, near=t, nev=1), 1e-8),
+    for solve, agree in ((lambda t: eigensolvers.solve_dense(A, B, near=t, nev=1), 1e-9),
                          (lambda t: eigensolvers.solve_sparse(A, B, 5, target=t, nev=1), 1e-6)):
         values = [min(solve(t).values, key=lambda s: abs(s - guess)) for t in targets]
         assert abs(values[1] - values[0]) < agree and abs(values[0] - fd[1]) < 1e-6, values

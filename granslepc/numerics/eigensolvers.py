@@ -36,6 +36,7 @@ MUMPS_RELAXATIONS = (80, 320)   # ICNTL(14), MUMPS's extra working space in % of
                                 # turn where its factorisation runs out of it (pivoting filled more than analysed:
                                 # the complex channel at n_y 12, n_z 100 on 2 ranks), unless the user set it
 MUMPS_SHORT = (-8, -9)          # INFOG(1): its integer, its real working space too small
+START_SEED = 20021   # of start_vector
 DENSE_MAX_IT = 300   # Arnoldi restarts of the dense shift-and-invert (ARPACK's default, 10 n, never ends when a
                      # target sits in the continuum's crowd: what has not converged by then is reported missing)
 
@@ -53,8 +54,9 @@ class Eigenpairs:
 
 def solve_dense(A, B, near: complex | None = None, nev: int = 6, vectors: bool = True) -> Eigenpairs:
     """All finite eigenpairs by QZ (infinite eigenvalues of the singular B removed), or, with `near`, the `nev`
-    nearest that point by shift-and-invert Arnoldi on the dense LU of A - near B; each on the equilibrated
-    pencil (equilibration.ruiz; the residuals are its, relative to its norm)."""
+    nearest that point by shift-and-invert Arnoldi on the dense LU of A - near B, started from start_vector (the
+    same pencil gives the same eigenpairs whatever was solved before); each on the equilibrated pencil
+    (equilibration.ruiz; the residuals are its, relative to its norm)."""
     r, c = equilibration.ruiz(A, B)
     A, B = ((M.toarray() if sps.issparse(M) else np.asarray(M)) * r[:, None] * c[None, :] for M in (A, B))
     if near is None:
@@ -66,7 +68,8 @@ def solve_dense(A, B, near: complex | None = None, nev: int = 6, vectors: bool =
         lu = scipy.linalg.lu_factor(A.astype(complex) - near * B)
         op = spla.LinearOperator(A.shape, matvec=lambda x: scipy.linalg.lu_solve(lu, B @ x), dtype=complex)
         try:
-            mu, V = spla.eigs(op, k=nev, which="LM", tol=1e-14, maxiter=DENSE_MAX_IT)
+            mu, V = spla.eigs(op, k=nev, which="LM", tol=1e-14, maxiter=DENSE_MAX_IT,
+                              v0=op.matvec(start_vector(A.shape[0])))
         except spla.ArpackNoConvergence as exc:  # the converged ones are kept, the count is reported
             mu, V = exc.eigenvalues, exc.eigenvectors
         w = near + 1.0 / mu
@@ -83,6 +86,16 @@ def solve_dense(A, B, near: complex | None = None, nev: int = 6, vectors: bool =
     requested = w.size if near is None else nev
     return Eigenpairs(w, V, res, {"solver": solver, "converged": int(w.size), "requested": int(requested),
                                   "all_converged": bool(w.size >= requested)})
+
+
+def start_vector(size: int) -> np.ndarray:
+    """A fixed complex start vector of the dense Arnoldi (pseudo-random, seed START_SEED; the caller applies the
+    operator to it, so it lies in the range of the shifted and inverted pencil, free of the infinite eigenvalues'
+    directions). ARPACK's own start vector comes from a generator whose state carries over between calls: h 30,
+    nubar 0.3, k 0.0603, mdcheb n 600 gave one eigenvalue from two targets to 7e-11 in a fresh process and
+    1.9e-9 after other solves."""
+    rng = np.random.default_rng(START_SEED)
+    return rng.standard_normal(size) + 1j * rng.standard_normal(size)
 
 
 def pencil_values(A: np.ndarray, B: np.ndarray, shift: float = DENSE_SHIFT) -> np.ndarray:
