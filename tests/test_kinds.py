@@ -129,18 +129,18 @@ def test_unwalked_spurious_candidates_leave_the_modes_unchanged(is_real, monkeyp
     assert runs[1] <= runs[0] - len(changed)   # a walk costs two refinements, a suspect one
 
 
-def _mode(sigma, kind, error=1e-12, n=400):
-    return spectrum.Mode(complex(sigma), error, 1e-9, kind, None, n)
+def _mode(sigma, kind, error=1e-12, n=400, limit=""):
+    return spectrum.Mode(complex(sigma), error, 1e-9, kind, None, n, limit=limit)
 
 
 def _fake_relation(monkeypatch, unresolved_at=0.3):
     """spectrum.compute replaced by a synthetic relation: a physical mode with growth 0.02 - (log k - log 0.2)^2
-    and, at k = unresolved_at, an unresolved mode far right of it (growth 0.5, error 2e-3 at n 3038); no
-    physical mode at all for k > 0.6."""
+    and, at k = unresolved_at, an unresolved mode far right of it (growth 0.5, error 2e-3 at n 3038, stalled); no
+    physical mode at all for k > 0.6 (there the unresolved mode stopped at the bound)."""
     def compute(k, nev=2, *_, **__):
         modes = [] if k > 0.6 else [_mode(0.02 - math.log(k / 0.2) ** 2 + 0.05j, "physical")]
         if abs(k - unresolved_at) < 1e-12 or k > 0.6:
-            modes.insert(0, _mode(0.5, "unresolved", 2e-3, 3038))
+            modes.insert(0, _mode(0.5, "unresolved", 2e-3, 3038, "bound" if k > 0.6 else "stalled"))
         return types.SimpleNamespace(modes=modes)
     monkeypatch.setattr(spectrum, "compute", compute)
     monkeypatch.setattr(dispersion.Problem, "at", lambda self, flow, k: k)
@@ -149,7 +149,7 @@ def _fake_relation(monkeypatch, unresolved_at=0.3):
 def test_growth_rates_and_the_sweep_status_ignore_unresolved_modes(monkeypatch):
     """A relation whose leading mode is unresolved at k 0.3 (and the only one beyond k 0.6): the most
     dangerous mode is the physical maximum (k 0.2, growth 0.02), never the unresolved 0.5; the sweep record is
-    'not converged' with a message naming each unresolved mode; no RuntimeWarning on the way."""
+    'not converged' with a message naming each unresolved mode and why; no RuntimeWarning on the way."""
     _fake_relation(monkeypatch)
     ks = [0.1, 0.15, 0.2, 0.3, 0.7]
     with warnings.catch_warnings():
@@ -158,8 +158,8 @@ def test_growth_rates_and_the_sweep_status_ignore_unresolved_modes(monkeypatch):
     best = d.most_dangerous
     assert best["kind"] == "physical" and best["re"] == pytest.approx(0.02, abs=1e-7)
     assert best["k"] == pytest.approx(0.2, rel=1e-3)
-    assert dispersion.unresolved(d) == ("k = 0.3: leading mode unresolved, error 2.0e-03 at n 3038; "
-                                        "k = 0.7: leading mode unresolved, error 2.0e-03 at n 3038")
+    assert dispersion.unresolved(d) == ("k = 0.3: leading mode unresolved, error 2.0e-03 at n 3038 (stalled); "
+                                        "k = 0.7: leading mode unresolved, error 2.0e-03 at n 3038 (bound)")
 
     job = types.SimpleNamespace(kx=None, k=ks, nev=2, problem=dispersion.Problem(), settings=settings.DEFAULT)
     task = types.SimpleNamespace(index=0, kind="flow", params={"h": 10.0, "nubar": 0.2})
@@ -255,6 +255,58 @@ def test_a_pending_mode_whose_error_rises_to_its_distance_has_stalled_and_is_kep
     verdicts = {s: refinement.probed(_level([s], 450), fine, [0], kinds, segment, 1e-8, 0.0)[0]
                 for s in (-1 + 0.09j, -1 + 0.07j, -1 + 0.098j)}
     assert verdicts == {-1 + 0.09j: "stalled", -1 + 0.07j: "spurious", -1 + 0.098j: "improved"}, verdicts
+
+
+def test_an_unresolved_modes_limit_says_whether_raising_n_lowers_its_error():
+    """refinement.limit and steps over a synthetic history at n 400, 600, 900 (the mode at -1 + 0.1i at n 1350,
+    its value at each level the error above it away; another mode's entry at -2 + 0.5i beside it): errors 1e-3, 1e-5, 8e-6 and 7e-6 at n 1350 failed to halve at two
+    successive steps ('stalled'); 1e-3, 1e-4, 1e-5, 1e-6 still fall ('bound'); one failed step and the probe's
+    failure make two; a physical mode has no limit. steps lists the mode's own errors only."""
+    sigma, other = -1 + 0.1j, -2 + 0.5j
+
+    def history(*errors):
+        """[(value, error)] at each lower level for the errors at n 400 ... and at the final n: each value lies
+        the error of the level above it from that level's value."""
+        values = [sigma]
+        for e in reversed(errors[1:]):
+            values.insert(0, values[0] + e * 1j)
+        return [[(v, e), (other, 1e-9)] for v, e in zip(values[:-1], errors[:-1])]
+
+    stalled = history(1e-3, 1e-5, 8e-6, 7e-6)
+    assert refinement.limit(sigma, ("unresolved", 7e-6), stalled, False) == "stalled"
+    assert refinement.limit(sigma, ("unresolved", 1e-6), history(1e-3, 1e-4, 1e-5, 1e-6), False) == "bound"
+    assert refinement.limit(sigma, ("unresolved", 7e-6), history(1e-3, 1e-4, 8e-6, 7e-6), False) == "bound"
+    assert refinement.limit(sigma, ("unresolved", 7e-6), history(1e-3, 1e-4, 8e-6, 7e-6), True) == "stalled"
+    assert refinement.limit(sigma, ("physical", 1e-12), stalled, False) == ""
+    assert refinement.steps(sigma, 7e-6, stalled, [400, 600, 900, 1350]) == [(400, 1e-3), (600, 1e-5),
+                                                                             (900, 8e-6), (1350, 7e-6)]
+    assert refinement.steps(sigma, 7e-6, [[(other, 1e-9)]], [400, 600]) == [(600, 7e-6)]
+
+
+def test_a_mode_unresolved_at_the_bound_says_so_with_its_errors():
+    """h 12.8, nubar 0.25, k 0.3 with n_max 600: both modes converge (errors 4.5e-7 at n 400, 1.9e-8 at 600 for
+    the real one) but not to sigma_tol 1e-8 max(|sigma|, 0.01): unresolved, limit 'bound', steps the errors at
+    n 400 and 600 (the last the reported error), in the JSON summary too."""
+    problem = StabilityProblem(inverse.solve(Material(), 12.8, 0.25), 0.3)
+    s = spectrum.compute(problem, 2, settings.Settings(n_max=600))
+    for m in s.modes:
+        assert m.kind == "unresolved" and m.limit == "bound", m
+        assert [n for n, _ in m.steps] == [400, 600] and m.steps[-1][1] == m.error and m.steps[0][1] > 10 * m.error
+    assert s.summary()["eigenvalues"][0]["limit"] == "bound"
+
+
+@pytest.mark.slow
+def test_an_ill_conditioned_mode_whose_error_stops_falling_is_unresolved_and_stalled():
+    """h 21, nubar 0.25, k 1, sigma_tol 1e-6 (the stationary-boundary sweep's one `not converged` flow): the
+    leading eigenvalue near -2.5573 + 0.093i converges to n 2025 (error below 1e-5) and then jumps (3.2e-4 at
+    n 3038): unresolved, limit 'stalled', its steps showing both; the isolated mode behind it is physical."""
+    problem = StabilityProblem(inverse.solve(Material(), 21.0, 0.25), 1.0)
+    lead, second = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6)).modes
+    assert abs(lead.sigma - (-2.5573 + 0.0935j)) < 1e-3 and lead.kind == "unresolved", lead
+    assert lead.limit == "stalled", (lead.limit, lead.steps)
+    errors = [e for _, e in lead.steps]
+    assert min(errors) < 1e-5 and errors[-1] > 10 * min(errors) and errors[-1] == lead.error, lead.steps
+    assert second.physical and second.limit == "", second
 
 
 def test_an_image_that_takes_a_walked_images_place_is_not_reported():

@@ -201,8 +201,8 @@ def cmd_dispersion(a, petsc_argv):
     if a.output:
         results.write_dispersion(a.output, d, flow, {"farfield": a.farfield, "method": a.method, "n_first": a.n,
                                                      "order": a.order, "petsc_options": petsc_env.options(PETSc)})
-    rows = [{"k": float(k), "modes": [{"re": s.real, "im": s.imag, "error": e, "kind": c, "n": int(n)}
-                                      for s, e, c, n in zip(d.sigma[i], d.error[i], d.kind[i], d.n[i])
+    rows = [{"k": float(k), "modes": [{"re": s.real, "im": s.imag, "error": e, "kind": c, "n": int(n), "limit": why}
+                                      for s, e, c, n, why in zip(d.sigma[i], d.error[i], d.kind[i], d.n[i], d.limit[i])
                                       if c != dispersion.NO_MODE]}
             for i, k in enumerate(d.k)]
     summary = {"baseflow": flow.summary(), "dispersion": rows, "most_dangerous": d.most_dangerous, **d.info}

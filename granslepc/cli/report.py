@@ -40,7 +40,9 @@ def report(flow, result, as_json):
         print(f"no isolated mode among the {info['targets']} candidate(s): the rightmost spectrum is the continuum")
     print(f"{'Re sigma':>16s} {'Im sigma (+-)':>16s} {'error':>10s} {'residual':>10s}  kind")
     for m in result.modes:
-        print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {m.kind}")
+        print(f"{m.sigma.real:16.10f} {m.sigma.imag:16.10f} {m.error:10.2e} {m.residual:10.2e}  {m.kind}"
+              + (f" ({m.limit}: error " + ", ".join(f"{e:.1e}" for _, e in m.steps)
+                 + f" at n {', '.join(str(n) for n, _ in m.steps)})" if m.limit else ""))
     for c in info.get("confirmation", []):
         found = ("none converged" if c["confirmed_re"] is None else
                  f"{c['confirmed_re']:.10f} {c['confirmed_im']:+.10f} i, |difference| {c['difference']:.1e}")

@@ -25,6 +25,9 @@ SUSPECT = 1.0             # a spurious candidate right of the kept modes whose e
                           # distance to the continuum may be a mode n does not yet resolve: it is followed in n too
 SPARE = 2                 # modes followed through the resolutions beyond nev (one may turn out spurious)
 LOST_LEVELS = 2           # tries, each where n is raised, for a candidate that the first resolution holds nothing near
+LIMITS = {"stalled": "its error failed to fall by CONVERGING at STALLS successive steps in n: a floor (rounding, an "
+                      "ill-conditioned eigenvalue), which raising n does not lower",
+          "bound": "its error was still falling where n reached the bound (n_max, or the reach of the default bound)"}
 SHIFT_TEST = 1e-3         # the second target of moves_with_target lies this fraction of |sigma| from sigma
 FOLLOWS = 0.1             # ... and a value found again farther than this fraction of that from sigma moved with
                           # the target
@@ -185,3 +188,27 @@ def stalls(sigma: complex, error: float, history) -> int:
             break
         count, error = count + 1, before
     return count
+
+
+def steps(sigma: complex, error: float, history, levels) -> list:
+    """[(n, error)] of the mode at sigma at each resolution it was followed through (history at levels[:-1]), its
+    error at the last; lowest n first. Followed back from sigma: each lower level's value lies within the error
+    of the one above it (twice, for the offset targets); the chain stops where no entry does."""
+    out, value = [(levels[-1], error)], sigma
+    for n, level in zip(reversed(levels[:-1]), reversed(history)):
+        before, below = min(level, key=lambda p: abs(p[0] - value), default=(value, math.inf))
+        if not (math.isfinite(below) and abs(before - value) <= 2 * error):
+            break
+        out.insert(0, (n, below))
+        value, error = before, below
+    return out
+
+
+def limit(sigma: complex, kind_error, history, stalled_at_probe: bool) -> str:
+    """Why a reported mode is unresolved (a key of LIMITS; '' where it is not): 'stalled' where its error failed
+    to fall by CONVERGING at STALLS successive steps, the probe at the raised n counted (stalled_at_probe),
+    'bound' otherwise."""
+    kind, error = kind_error
+    if kind != "unresolved":
+        return ""
+    return "stalled" if stalls(sigma, error, history) + stalled_at_probe >= STALLS else "bound"

@@ -30,10 +30,11 @@ works in three steps:
    within refinement.REACH_LEVELS steps (refinement.bound: long waves at thick dense flows).
 
 Kinds: physical (error within target, whatever n it needed), unresolved (consistent eigenfunction, error above
-target at n_max), spurious (the two resolutions disagree, or the value moves with the target: no eigenvalue,
-refinement.moves_with_target, tested for the unresolved modes of the first level, those that stall and those left
-unresolved), continuum (on the segment, a motionless density
-perturbation, or an image of the segment that walks into it as n grows: Mode.evidence holds the walk).
+target at n_max; Mode.limit says why, refinement.LIMITS: its error stalled, or n reached the bound; Mode.steps,
+the error at each n, is the evidence), spurious (the two resolutions disagree, or the value moves with the target:
+no eigenvalue, refinement.moves_with_target, tested for the unresolved modes of the first level, those that stall
+and those left unresolved), continuum (on the segment, a motionless density perturbation, or an image of the
+segment that walks into it as n grows: Mode.evidence holds the walk).
 For kx = 0 the spectrum is symmetric under complex conjugation (the mirror y -> -y): each conjugate pair is
 reported once, with Im sigma >= 0. For oblique modes (kx != 0) it is not, every eigenvalue is reported, and the
 continuous spectrum is the curve sigma_loc(z) - i kx u0(z) (problem.StabilityProblem.continuum_curve).
@@ -71,6 +72,8 @@ class Mode:
     n: int = 0            # resolution it was computed at
     evidence: list = dataclasses.field(default_factory=list)  # [(n, sigma), ...] of a continuum image's walk, or
     # of a spurious value's two solves from two targets (refinement.moves_with_target)
+    steps: list = dataclasses.field(default_factory=list)     # [(n, error), ...] of a reported mode, lowest n first
+    limit: str = ""       # why a reported mode is unresolved: refinement.LIMITS ('' where physical)
 
     @property
     def physical(self) -> bool:
@@ -94,7 +97,8 @@ class Spectrum:
     def summary(self) -> dict:
         """Plain values (JSON): the reported modes, the rejected eigenvalues with their evidence, the solver's info."""
         return {"eigenvalues": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind,
-                                 "physical": m.physical, "residual": m.residual, "n": m.n} for m in self.modes],
+                                 "physical": m.physical, "residual": m.residual, "n": m.n, "limit": m.limit,
+                                 "steps": [[n, e] for n, e in m.steps]} for m in self.modes],
                 "rejected": [{"re": m.sigma.real, "im": m.sigma.imag, "error": m.error, "kind": m.kind, "n": m.n,
                               "evidence": [[n, s.real, s.imag] for n, s in m.evidence]} for m in self.rejected],
                 **self.info}
@@ -150,6 +154,7 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
         kind == "unresolved" or walk_spurious and kind == "spurious")], segment, options)   # would lead the report
     lost = refinement.lost(fine, targets if target is None else [], right, segment, nev)
     levels, history, demoted = [n], [], set()   # history: [(sigma, error)] of the followed ones at each lower level
+    stalled = set()   # pending modes whose error failed to fall at the probe where the resolution stopped
     shifted, tested = {}, set()   # this level's eigenpairs that moved with the target, and those tested
     while True:
         kinds = classify(fine, coarse, segment, sigma_tol, sigma_floor)
@@ -183,6 +188,7 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
         grown = refinement.grown(probe, fine, suspects, kinds, segment, sigma_tol, sigma_floor, history)
         if not any(v == "improved" or not refinement.given_up(fine.sigma[i], kinds[i][1], history, raised, 1)
                    for i, v in verdicts.items()) and not any(grown.values()) and not found and not lost:
+            stalled = {i for i, v in verdicts.items() if v == "stalled"}
             break   # neither the pending modes' errors nor the suspects' fall, no lost candidate has a try left
         followed = kept + [i for i in suspects if grown[i]]
         demoted = set()
@@ -213,7 +219,9 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
     for i in last:
         kinds[i] = ("continuum", kinds[i][1])
     walked.update(last)
-    modes = [_mode(fine, i, kinds[i], n) for i in kept if i not in last][:nev]
+    modes = [_mode(fine, i, kinds[i], n, steps=refinement.steps(fine.sigma[i], kinds[i][1], history, levels),
+                   limit=refinement.limit(fine.sigma[i], kinds[i], history, i in stalled))
+             for i in kept if i not in last][:nev]
     rejected += _rejected(fine, kinds, n, {**walked, **shifted})
     reports = fine.reports
     info = {"solver": reports[0]["solver"] if reports else "none", "source": source, "targets": len(targets),
@@ -242,10 +250,10 @@ def _rejected(level: Level, kinds, n: int, walked: dict) -> list[Mode]:
             if kind[0] in ("spurious", "continuum")]
 
 
-def _mode(level: Level, i: int, kind_error, n: int, fields: bool = True, evidence=()) -> Mode:
+def _mode(level: Level, i: int, kind_error, n: int, fields: bool = True, evidence=(), steps=(), limit="") -> Mode:
     kind, error = kind_error
     return Mode(level.sigma[i], error, level.residual[i], kind, level.fields[i] if fields else None, n,
-                list(evidence))
+                list(evidence), list(steps), limit)
 
 
 def dense(problem: StabilityProblem, method: str = "cheb", n: int = 120, order: int = 8,

@@ -52,14 +52,16 @@ class Problem:
 
 @dataclasses.dataclass
 class Dispersion:
-    """sigma (nk, nev) complex (NaN where no mode), error, kind (strings, spectrum.KINDS or NO_MODE) and n of the
-    rightmost isolated modes at each k, rightmost first; most_dangerous: {k, re, im, error, kind, at_edge}."""
+    """sigma (nk, nev) complex (NaN where no mode), error, kind (strings, spectrum.KINDS or NO_MODE), n and limit
+    (why a mode is unresolved: refinement.LIMITS, '' otherwise) of the rightmost isolated modes at each k, rightmost
+    first; most_dangerous: {k, re, im, error, kind, at_edge}."""
 
     k: np.ndarray
     sigma: np.ndarray
     error: np.ndarray
     kind: np.ndarray
     n: np.ndarray
+    limit: np.ndarray
     most_dangerous: dict
     info: dict
     best_modes: list        # the modes at the most dangerous k (continuation of later searches)
@@ -70,9 +72,10 @@ def _rows(modes, nev):
     error = np.full(nev, np.nan)
     kind = np.full(nev, NO_MODE, dtype=object)
     n = np.zeros(nev, dtype=np.int32)
+    limit = np.full(nev, "", dtype=object)
     for i, m in enumerate(modes[:nev]):
-        sigma[i], error[i], kind[i], n[i] = m.sigma, m.error, m.kind, m.n
-    return sigma, error, kind, n
+        sigma[i], error[i], kind[i], n[i], limit[i] = m.sigma, m.error, m.kind, m.n, m.limit
+    return sigma, error, kind, n, limit
 
 
 def codes(kind) -> np.ndarray:
@@ -102,7 +105,8 @@ def leading_sigma(sigma, kind) -> np.ndarray:
 
 def unresolved(result) -> str:
     """Why a relation (a Dispersion, or an oblique.ObliqueMap: its rows over kx) is not converged: each
-    unresolved mode, e.g. "k = 0.3: leading mode unresolved, error 2.0e-03 at n 3038"; '' where there is none."""
+    unresolved mode and why (refinement.LIMITS), e.g. "k = 0.3: leading mode unresolved, error 2.0e-03 at n 3038
+    (stalled)"; '' where there is none."""
     kxs = getattr(result, "kx", None)
     out = []
     for where in np.argwhere(np.asarray(result.kind, dtype=object) == "unresolved"):
@@ -110,7 +114,9 @@ def unresolved(result) -> str:
         at = f"k = {result.k[row[-1]]:.4g}" if kxs is None or np.ndim(kxs) == 0 else \
             f"kx = {kxs[row[0]]:.4g}, k = {result.k[row[-1]]:.4g}"
         which = "leading mode" if j == 0 else f"mode {j}"
-        out.append(f"{at}: {which} unresolved, error {result.error[tuple(where)]:.1e} at n {result.n[tuple(where)]}")
+        why = result.limit[tuple(where)]
+        out.append(f"{at}: {which} unresolved, error {result.error[tuple(where)]:.1e} at n {result.n[tuple(where)]}"
+                   + (f" ({why})" if why else ""))
     return "; ".join(out)
 
 
@@ -187,10 +193,10 @@ def compute(flow: BaseFlow, ks, nev: int = 2, problem: Problem = Problem(), near
             trail.append((k, found[i]))
     history = [(k, found[i]) for i, k in enumerate(ks)]
     rows = [_rows(modes, nev) for _, modes in history]
-    sigma, error, kind, n = (np.array([r[j] for r in rows]) for j in range(4))
+    sigma, error, kind, n, limit = (np.array([r[j] for r in rows]) for j in range(5))
     best, best_modes = (most_dangerous(flow, ks, history, problem, xatol, min_kept, settings, comm) if optimise
                         else _grid_best(ks, history))
-    return Dispersion(ks, sigma, error, kind, n, best, {"nev": nev, "farfield": problem.farfield,
+    return Dispersion(ks, sigma, error, kind, n, limit, best, {"nev": nev, "farfield": problem.farfield,
                                                          "gravity": problem.gravity,
                                                          "dissipation": problem.dissipation, "kx": problem.kx},
                       best_modes)

@@ -34,6 +34,7 @@ class ObliqueMap:
     error: np.ndarray        # (nkx, nk, nev)
     kind: np.ndarray         # (nkx, nk, nev) strings, as dispersion.Dispersion.kind
     n: np.ndarray            # (nkx, nk, nev) resolution of each mode
+    limit: np.ndarray        # (nkx, nk, nev) why a mode is unresolved, as dispersion.Dispersion.limit
     most_dangerous: dict     # {kx, k, re, im, error, kind, at_edge}
     transverse: dict         # the most dangerous transverse mode (kx = 0 row), dispersion.most_dangerous
 
@@ -50,11 +51,12 @@ def compute(flow: BaseFlow, kxs, ks, problem: Problem, nev: int = 2, optimise: b
     if problem.real:
         raise InputError("oblique modes need the complex formulation (Problem(real=False), complex PETSc build)")
     rows = list(mapper(functools.partial(_row, flow, ks, problem, nev, optimise, settings, comm), list(kxs)))
-    sigma, error, kind, n = (np.array([getattr(d, name) for d in rows]) for name in ("sigma", "error", "kind", "n"))
+    sigma, error, kind, n, limit = (np.array([getattr(d, name) for d in rows])
+                                    for name in ("sigma", "error", "kind", "n", "limit"))
     best = _grid_best(kxs, np.asarray(ks, dtype=float), sigma, kind)
     if optimise and best["kind"] != "none":
         best = _optimise(flow, problem, kxs, np.asarray(ks, dtype=float), sigma, best, nev, settings, comm)
-    return ObliqueMap(kxs, np.asarray(ks, dtype=float), sigma, error, kind, n, best, rows[0].most_dangerous)
+    return ObliqueMap(kxs, np.asarray(ks, dtype=float), sigma, error, kind, n, limit, best, rows[0].most_dangerous)
 
 
 def _row(flow, ks, problem, nev, optimise, settings, comm, kx):
