@@ -400,19 +400,22 @@ def test_a_thick_flows_long_wave_mode_that_the_fd_scout_does_not_hold_is_found()
 
 @pytest.mark.slow
 def test_a_raised_scouts_candidate_that_n_400_does_not_hold_is_looked_for_again():
-    """h 21, nubar 0.40, k 0.01 (the stationary boundary's maximum there): the candidate -0.0234 + 0.0475i comes
-    from the raised scout (n 150); n 400 holds nothing near it (its nearest eigenvalue, -0.0438 + 0.0142i, walks
-    into the continuum), n 600 does. The raised scout's candidates were not among those looked for again
-    (refinement.lost saw the first scout's only), and the finder reported -2.3919 + 3.8208i as the rightmost
-    mode. Now the leading mode is -0.02142 + 0.02924i, physical, and mdcheb aimed at it (n 600 to 900) agrees
-    to the errors (measured 9.5e-10 at n 900)."""
+    """h 21, nubar 0.40, k 0.01 (the stationary boundary's maximum there): the candidates -0.0224 + 0.0257i and
+    -0.0328 + 0.4046i come from the raised scout (mdcheb, n 150); n 400 holds nothing near them (the nearest
+    eigenvalues, -0.0175 + 0.0038i and -0.0458 + 0.1970i, walk into the continuum), n 600 does. The raised scout's
+    candidates were not among those looked for again (refinement.lost saw the first scout's only), and the finder
+    reported -2.3919 + 3.8208i as the rightmost mode; then the second one was missed, because the first scout's
+    images that the raised one no longer holds (0.0091 + 0.6423i, 7e-4, 1e-4 at mdcheb n 122) took the lost
+    candidates' places. Now both modes are found, physical, and mdcheb aimed at each (n 600 to 900) agrees to
+    the errors (measured 9.5e-10 for the first at n 900)."""
     problem = StabilityProblem(inverse.solve(Material(), 21.0, 0.40), 0.01)
-    lead = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6)).modes[0]
-    aimed = spectrum.compute(problem, 1, settings.Settings(method="mdcheb", n=600, n_max=900, sigma_tol=1e-6),
-                             near=[lead.sigma]).modes[0]
-    assert lead.physical and aimed.physical, (lead, aimed)
-    assert abs(lead.sigma - aimed.sigma) <= 2 * max(lead.error, aimed.error) + 1e-10, (lead.sigma, aimed.sigma)
-    assert abs(lead.sigma - (-0.02142 + 0.02924j)) < 1e-4, lead
+    modes = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6)).modes
+    for mode, expected in zip(modes, (-0.02142 + 0.02924j, -0.03316 + 0.40392j)):
+        aimed = spectrum.compute(problem, 1, settings.Settings(method="mdcheb", n=600, n_max=900, sigma_tol=1e-6),
+                                 near=[mode.sigma]).modes[0]
+        assert mode.physical and aimed.physical, (mode, aimed)
+        assert abs(mode.sigma - aimed.sigma) <= 2 * max(mode.error, aimed.error) + 1e-10, (mode.sigma, aimed.sigma)
+        assert abs(mode.sigma - expected) < 1e-4, mode
 
 
 @pytest.mark.slow

@@ -174,7 +174,7 @@ def test_a_thick_dense_flows_long_wave_mode_by_both_discretizations():
     """h 30, nubar 0.3, k 0.0603 (the stationary boundary's maximum there, issue 21 item 6): nu0 e-folds in 8e-7 d
     at the free surface. FD order 8 at n 4557 and 6836 agree to 1e-8 (measured 5.9e-9). mdcheb, aimed at the mode
     from n 600, resolves it at n 900 (its error 5.1e-9) and agrees with FD to 1e-8 (measured 2.9e-9). Its dense
-    shift-and-invert at n 600 gives one value from two targets to 1e-9 (measured 1.1e-10 whatever was solved
+    shift-and-invert at n 600 gives one value from two targets to 1e-9 (measured 1.0e-10 whatever was solved
     before, from its fixed start vector; 1.4e-5 on the pencil as assembled, before the equilibration), and
     SLEPc's sparse one on the same matrices to 1e-6 (measured 6.8e-8; 1.9e-4
     with the density unknown nu^ / nu0, whose size at the surface, 1 / (8e-7 d) times the velocities', held

@@ -69,7 +69,7 @@ def solve_dense(A, B, near: complex | None = None, nev: int = 6, vectors: bool =
         op = spla.LinearOperator(A.shape, matvec=lambda x: scipy.linalg.lu_solve(lu, B @ x), dtype=complex)
         try:
             mu, V = spla.eigs(op, k=nev, which="LM", tol=1e-14, maxiter=DENSE_MAX_IT,
-                              v0=op.matvec(start_vector(A.shape[0])))
+                              v0=start_vector(A.shape[0]))
         except spla.ArpackNoConvergence as exc:  # the converged ones are kept, the count is reported
             mu, V = exc.eigenvalues, exc.eigenvectors
         w = near + 1.0 / mu
@@ -89,11 +89,13 @@ def solve_dense(A, B, near: complex | None = None, nev: int = 6, vectors: bool =
 
 
 def start_vector(size: int) -> np.ndarray:
-    """A fixed complex start vector of the dense Arnoldi (pseudo-random, seed START_SEED; the caller applies the
-    operator to it, so it lies in the range of the shifted and inverted pencil, free of the infinite eigenvalues'
-    directions). ARPACK's own start vector comes from a generator whose state carries over between calls: h 30,
-    nubar 0.3, k 0.0603, mdcheb n 600 gave one eigenvalue from two targets to 7e-11 in a fresh process and
-    1.9e-9 after other solves."""
+    """A fixed complex start vector of the dense Arnoldi (pseudo-random, seed START_SEED, as ARPACK's own is
+    random; the infinite eigenvalues are mu = 0 of the shifted and inverted pencil and never the largest).
+    ARPACK's own start vector comes from a generator whose state carries over between calls: h 30, nubar 0.3,
+    k 0.0603, mdcheb n 600 gave one eigenvalue from two targets to 7e-11 in a fresh process and 1.9e-9 after
+    other solves. (The operator applied to it first changes what a target inside a crowd singular to rounding
+    returns: at h 8.5, nubar 0.4, k 1 a value 0.02 from the target, neither the target's shadow nor QZ's nearest
+    eigenvalue.)"""
     rng = np.random.default_rng(START_SEED)
     return rng.standard_normal(size) + 1j * rng.standard_normal(size)
 

@@ -83,18 +83,22 @@ def reported(fine: Level, coarse: Level, segment, nev: int, tolerance) -> list:
                    and error <= LOCATED * distance_to_continuum(fine.sigma[i], segment)), key=lambda s: -s.real)[:nev]
 
 
-def further(setup: Setup, segment, fine: Level, coarse: Level, targets, nev: int, scout_n: int,
+def further(setup: Setup, segment, fine: Level, coarse: Level, targets, scouted, nev: int, scout_n: int,
             tolerance, cache: dict, options: dict) -> tuple:
-    """(fine, coarse, scout resolutions, targets): the scout raised by GROWTH (SCOUT_LEVELS resolutions at most)
-    while its new candidates right of the nev-th reported mode (anywhere while fewer are reported), refined at
-    both resolutions, change the reported modes; targets: the given ones and the new candidates."""
+    """(fine, coarse, scout resolutions, targets, scouted): the scout raised by GROWTH (SCOUT_LEVELS resolutions at
+    most) while its new candidates right of the nev-th reported mode (anywhere while fewer are reported), refined at
+    both resolutions, change the reported modes; targets: the given ones and the new candidates; scouted: the
+    candidates of the highest scout (the given ones, scout_n's, where it was not raised): a lower scout's that it
+    no longer holds are its images, not modes (h 21, nubar 0.40, k 0.01: mdcheb at n 122 holds 0.0091 + 0.6423i,
+    7e-4 and 1e-4, which n 150 does not)."""
     scouts, targets, n = [scout_n], list(targets), fine.disc.n
     while len(scouts) < SCOUT_LEVELS:
         before = reported(fine, coarse, segment, nev, tolerance)
         scouts.append(int(round(GROWTH * scouts[-1])))
         right = before[-1].real if len(before) == nev else -math.inf
-        new = [c for c in candidates(setup, segment, 2 * nev + SCOUT_EXTRA, n=scouts[-1], right_of=right,
-                                     isolated=nev, cache=cache) if not known(c, targets + fine.sigma, RESCOUT_SAME)]
+        scouted = candidates(setup, segment, 2 * nev + SCOUT_EXTRA, n=scouts[-1], right_of=right, isolated=nev,
+                             cache=cache)
+        new = [c for c in scouted if not known(c, targets + fine.sigma, RESCOUT_SAME)]
         if not new:
             break
         targets += new
@@ -105,4 +109,4 @@ def further(setup: Setup, segment, fine: Level, coarse: Level, targets, nev: int
         coarse = merged(coarse, solve_level(setup, coarser(n), offset(fine.sigma[count:]), 1, options))
         if reported(fine, coarse, segment, nev, tolerance) == before:
             break
-    return fine, coarse, scouts, targets
+    return fine, coarse, scouts, targets, scouted

@@ -22,9 +22,10 @@ works in three steps:
    400, then 7e-8 at 900; or stall twice below n 900 and converge later), when the level stays. Spurious
    candidates right of the kept modes whose error is below their distance to the continuum (refinement.suspects:
    a dense flow's modes that n does not yet resolve) are probed at the raised n with them,
-   and followed while they neither stall twice nor walk into the continuum (refinement.grown). A candidate (the
-   scout's, a near point) right of every reported mode that the first n holds no eigenvalue near (refinement.lost:
-   its refinement fell into the continuum; h 30, nubar 0.24683, k 0.059) is solved again where n is raised
+   and followed while they neither stall twice nor walk into the continuum (refinement.grown). A candidate (a near
+   point, or the highest scout's: scout.further) right of the nev-th reported mode (anywhere while fewer are
+   reported) that the first n holds no eigenvalue near (refinement.lost: its refinement fell into the continuum;
+   h 30, nubar 0.24683, k 0.059; h 21, nubar 0.40, k 0.01) is solved again where n is raised
    (refinement.LOST_LEVELS tries) and, found, followed with its counterpart one level lower (refinement.located).
    With the default bound, n passes n_max (to Settings.reach) where the pending modes' errors predict the target
    within refinement.REACH_LEVELS steps (refinement.bound: long waves at thick dense flows).
@@ -123,36 +124,40 @@ def compute(problem: StabilityProblem, nev: int = 4, settings: Settings = DEFAUL
     method, order, grid, scout_n = settings.method, settings.order, settings.grid, settings.scout_n
     n, n_max, sigma_tol, sigma_floor = settings.n, settings.top, settings.sigma_tol, settings.sigma_floor
     target = None if target is None else ranges.eigenvalue("target", target)
-    near = None if near is None else [ranges.eigenvalue("near", s) for s in np.atleast_1d(near)]
+    near = [] if near is None or target is not None else [ranges.eigenvalue("near", s)
+                                                  for s in np.atleast_1d(near)]
     setup = Setup.of(problem, method, order, settings.z_max, settings.z_h, grid)
     segment = problem.continuum_curve(setup.z_max)
     options = {"scalar": scalar, "comm": comm, "direct_solver": settings.direct_solver}
     cache = {}   # the scouts' eigenvalues by n
     count, tolerance = 2 * nev + scout.SCOUT_EXTRA, (sigma_tol, sigma_floor)
+    scouted = []   # the scout's candidates
     if target is not None:
         targets, per_target, source = [complex(target)], nev, "target"
-    elif near is not None:
-        targets, per_target, source = [complex(s) for s in np.atleast_1d(near)], 1, "near"
+    elif near:
+        targets, per_target, source = list(near), 1, "near"
         if rescout:
             right = max(t.real for t in targets)
-            targets += [c for c in scout.candidates(setup, segment, count, n=scout_n, right_of=right, cache=cache)
-                        if not known(c, targets, scout.RESCOUT_SAME)]
+            scouted = scout.candidates(setup, segment, count, n=scout_n, right_of=right, cache=cache)
+            targets += [c for c in scouted if not known(c, targets, scout.RESCOUT_SAME)]
             source = "near+scout"
     else:
-        targets, per_target, source = scout.candidates(setup, segment, count, n=scout_n, isolated=nev,
-                                                       cache=cache), 1, "scout"
+        scouted = scout.candidates(setup, segment, count, n=scout_n, isolated=nev, cache=cache)
+        targets, per_target, source = list(scouted), 1, "scout"
     rejected = []
     fine = solve_level(setup, n, targets, per_target, options)
     coarse = solve_level(setup, coarser(n), offset(fine.sigma), 1, options)
     scouts = [scout_n] if "scout" in source else []
     if "scout" in source:   # the scout raised (with near: the rescout)
-        fine, coarse, scouts, targets = scout.further(setup, segment, fine, coarse, targets, nev, scout_n, tolerance,
-                                                      cache, options)
+        fine, coarse, scouts, targets, scouted = scout.further(setup, segment, fine, coarse, targets, scouted, nev,
+                                                               scout_n, tolerance, cache, options)
     kinds = classify(fine, coarse, segment, sigma_tol, sigma_floor)
-    right = max((s.real for s in scout.reported(fine, coarse, segment, nev, tolerance)), default=-math.inf)
+    reported = scout.reported(fine, coarse, segment, nev, tolerance)
+    right = max((s.real for s in reported), default=-math.inf)
+    place = reported[-1].real if len(reported) == nev else -math.inf   # a candidate right of it takes a place
     walked = refinement.walks(setup, fine, [i for i, (kind, _) in enumerate(kinds) if fine.sigma[i].real > right and (
         kind == "unresolved" or walk_spurious and kind == "spurious")], segment, options)   # would lead the report
-    lost = refinement.lost(fine, targets if target is None else [], right, segment, nev)
+    lost = refinement.lost(fine, near + scouted, place, segment, nev)
     levels, history, demoted = [n], [], set()   # history: [(sigma, error)] of the followed ones at each lower level
     stalled = set()   # pending modes whose error failed to fall at the probe where the resolution stopped
     shifted, tested = {}, set()   # this level's eigenpairs that moved with the target, and those tested
