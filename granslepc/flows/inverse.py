@@ -226,7 +226,7 @@ def continued(material: Material, h: float, nubar: float, guess, tol: float = 1e
     x, flow, converged, J = _newton(material, h, nubar, x, flow, tol, max_iter, J)
     if converged:
         return flow, J
-    raise NoSteadyFlow(f"no steady flow found with h = {h}, nubar = {nubar} (Newton stopped at theta = "
+    raise NoSteadyFlow(f"no steady flow found with h = {h:.10g}, nubar = {nubar:.10g} (Newton stopped at theta = "
                        f"{x[0]:.6g} deg, nu_wall = {math.exp(x[1]):.6g}: h = {flow.h:.6g}, nubar = {flow.nubar:.6g}); "
                        f"(h, nubar) is probably outside the steady-flow domain for e = {material.e}, "
                        f"phi = {material.phi}")
