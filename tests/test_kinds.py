@@ -259,9 +259,10 @@ def test_a_pending_mode_whose_error_rises_to_its_distance_has_stalled_and_is_kep
 
 def test_an_unresolved_modes_limit_says_whether_raising_n_lowers_its_error():
     """refinement.limit and steps over a synthetic history at n 400, 600, 900 (the mode at -1 + 0.1i at n 1350,
-    its value at each level the error above it away; another mode's entry at -2 + 0.5i beside it): errors 1e-3, 1e-5, 8e-6 and 7e-6 at n 1350 failed to halve at two
-    successive steps ('stalled'); 1e-3, 1e-4, 1e-5, 1e-6 still fall ('bound'); one failed step and the probe's
-    failure make two; a physical mode has no limit. steps lists the mode's own errors only."""
+    its value at each level the error above it away; another mode's entry at -2 + 0.5i beside it): errors 1e-3,
+    1e-5, 8e-6 and 7e-6 at n 1350 failed to halve at two successive steps ('stalled'); 1e-3, 1e-4, 1e-5, 1e-6 still
+    fall ('bound'); one failed step and the probe's failure make two; a physical mode has no limit. steps lists
+    the mode's own errors only."""
     sigma, other = -1 + 0.1j, -2 + 0.5j
 
     def history(*errors):

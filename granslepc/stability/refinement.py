@@ -89,9 +89,9 @@ def suspects(fine: Level, kinds, kept, nev: int, segment, history, exclude) -> l
 
 def lost(fine: Level, candidates, right: float, segment, nev: int) -> list:
     """[(candidate, levels left)]: the candidates (the highest scout's and the near points) right of `right` (the
-    nev-th reported mode: a candidate right of it would take a place) whose nearest eigenvalue at this resolution lies WALK times nearer the continuum than they do
-    (their refinement fell into it: the resolution holds no eigenvalue near them), rightmost first, nev + SPARE
-    at most."""
+    nev-th reported mode: a candidate right of it would take a place) whose nearest eigenvalue at this resolution
+    lies WALK times nearer the continuum than they do (their refinement fell into it: the resolution holds no
+    eigenvalue near them), rightmost first, nev + SPARE at most."""
     gap = functools.partial(distance_to_continuum, curve=segment)
     out = [c for c in candidates if c.real > right and fine.sigma
            and gap(fine.sigma[nearest(fine.sigma, c)]) < WALK * gap(c)]

@@ -197,8 +197,8 @@ def compute(flow: BaseFlow, ks, nev: int = 2, problem: Problem = Problem(), near
     best, best_modes = (most_dangerous(flow, ks, history, problem, xatol, min_kept, settings, comm) if optimise
                         else _grid_best(ks, history))
     return Dispersion(ks, sigma, error, kind, n, limit, best, {"nev": nev, "farfield": problem.farfield,
-                                                         "gravity": problem.gravity,
-                                                         "dissipation": problem.dissipation, "kx": problem.kx},
+                                                                "gravity": problem.gravity,
+                                                                "dissipation": problem.dissipation, "kx": problem.kx},
                       best_modes)
 
 
