@@ -81,6 +81,10 @@ Later that day (the density unknown scaled by sqrt(nu0^2 + nu0'^2), the dense so
 keeping their tries and the raised scout's candidates among them; commit after d0372f7): 214 s (214 CPU s per
 rank), the same margins and digits (k_c 0.13874); `dense.py modes`: dense-h16 6.6 s, stationary-h12.8 3.6,
 thick-h30 4.1, B 3.4, the same modes to the printed digits.
+Then (commit 8f57a95: the dense shift-and-invert's fixed start vector, the lost candidates from the highest scout
+and right of the nev-th reported mode): 265 s (264 CPU s per rank), the same margins; 82c65da timed beside it the
+same day: 238 s (the machine about 10 % slower than the day before). `dense.py modes`: dense-h16 5.5 s,
+stationary-h12.8 4.0, thick-h30 4.5, B 4.3, the same modes, errors and mdcheb differences to the printed digits.
 """
 import sys
 import time
