@@ -403,7 +403,7 @@ def test_a_thick_flows_long_wave_mode_that_the_fd_scout_does_not_hold_is_found()
 def test_a_raised_scouts_candidate_that_n_400_does_not_hold_is_looked_for_again():
     """h 21, nubar 0.40, k 0.01 (the stationary boundary's maximum there): the candidates -0.0224 + 0.0257i and
     -0.0328 + 0.4046i come from the raised scout (mdcheb, n 150); n 400 holds nothing near them (the nearest
-    eigenvalues, -0.0175 + 0.0038i and -0.0458 + 0.1970i, walk into the continuum), n 600 does. The raised scout's
+    eigenvalues, -0.0175 + 0.0038i and -0.0458 + 0.1970i, lie far nearer the continuum), n 600 does. The raised scout's
     candidates were not among those looked for again (refinement.lost saw the first scout's only), and the finder
     reported -2.3919 + 3.8208i as the rightmost mode; then the second one was missed, because the first scout's
     images that the raised one no longer holds (0.0091 + 0.6423i, 7e-4, 1e-4 at mdcheb n 122) took the lost
