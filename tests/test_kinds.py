@@ -8,9 +8,11 @@ import warnings
 import numpy as np
 import pytest
 
+import granslepc
 from conftest import synthetic_line
 from granslepc import settings
 from granslepc.flows import inverse
+from granslepc.io import results
 from granslepc.jobs import runner
 from granslepc.numerics import eigensolvers
 from granslepc.physics.model import Material
@@ -284,16 +286,21 @@ def test_an_unresolved_modes_limit_says_whether_raising_n_lowers_its_error():
     assert refinement.steps(sigma, 7e-6, [[(other, 1e-9)]], [400, 600]) == [(600, 7e-6)]
 
 
-def test_a_mode_unresolved_at_the_bound_says_so_with_its_errors():
+def test_a_mode_unresolved_at_the_bound_says_so_with_its_errors(tmp_path):
     """h 12.8, nubar 0.25, k 0.3 with n_max 600: both modes converge (errors 4.5e-7 at n 400, 1.9e-8 at 600 for
     the real one) but not to sigma_tol 1e-8 max(|sigma|, 0.01): unresolved, limit 'bound', steps the errors at
-    n 400 and 600 (the last the reported error), in the JSON summary too."""
+    n 400 and 600 (the last the reported error), in the JSON summary and the spectrum file (a CF flag) too."""
     problem = StabilityProblem(inverse.solve(Material(), 12.8, 0.25), 0.3)
     s = spectrum.compute(problem, 2, settings.Settings(n_max=600))
     for m in s.modes:
         assert m.kind == "unresolved" and m.limit == "bound", m
         assert [n for n, _ in m.steps] == [400, 600] and m.steps[-1][1] == m.error and m.steps[0][1] > 10 * m.error
     assert s.summary()["eigenvalues"][0]["limit"] == "bound"
+    path = str(tmp_path / "spectrum.h5")
+    results.write_spectrum(path, s, {})
+    ds = granslepc.open_dataset(path)
+    meanings = ds["limit"].attrs["flag_meanings"].split()
+    assert [meanings[v] for v in ds["limit"].values] == ["bound", "bound"] and list(ds["n"].values) == [600, 600]
 
 
 @pytest.mark.slow

@@ -59,7 +59,9 @@ def spectrum_image(spectrum, params: dict) -> bytes:
     import io
 
     import h5py
+    from ..stability.refinement import LIMITS
     from ..stability.spectrum import FIELD_NAMES, KINDS
+    limits = ("none", *LIMITS)   # a mode's limit: 'none' where it is physical
     flow = spectrum.problem.baseflow
     z = spectrum.disc.z
     modes = spectrum.modes
@@ -89,8 +91,12 @@ def spectrum_image(spectrum, params: dict) -> bytes:
                    "residual": (np.array([m.residual for m in modes]), "relative residual", "1"),
                    "kind": (np.array([KINDS.index(m.kind) for m in modes], dtype=np.int8), "mode kind", "1"),
                    "physical": (np.array([m.physical for m in modes], dtype=np.int8), "kind == physical (1) or not (0)",
-                                "1")}, [ms])
+                                "1"),
+                   "limit": (np.array([limits.index(m.limit or "none") for m in modes], dtype=np.int8),
+                             "why an unresolved mode is unresolved (its error stalled, or n reached the bound)", "1"),
+                   "n": (np.array([m.n for m in modes], dtype=np.int64), "resolution", "1")}, [ms])
         fh["kind"].attrs.update(flag_attrs(KINDS))
+        fh["limit"].attrs.update(flag_attrs(limits))
         table(fh.create_group("eigenfunctions"),
               {name: (np.array([m.fields[i] for m in modes], dtype=complex).reshape(len(modes), z.size),
                       f"{name}^(z), normalised to max |velocity| = 1", "1") for i, name in enumerate(FIELD_NAMES)},
