@@ -145,11 +145,11 @@ def test_thick_and_dense_flows_rightmost_modes_by_both_discretizations(theta_nu,
     assert all(c.difference < agree for c in confirmation.confirm(result, 3000))
 
 
-
 def _fd_order_8(problem, guess) -> list:
     """The eigenvalue nearest `guess` by FD order 8 (adapted grid) at n 4557 and 6836: a thick flow's reference."""
     setup = Setup.of(problem, "fd", 8, None, None)
     return [solve_level(setup, n, [guess], 1, {}).sigma[0] for n in (4557, 6836)]
+
 
 @pytest.mark.slow
 def test_thick_dense_margin_mode_by_both_discretizations(is_real):
