@@ -415,7 +415,7 @@ def test_a_raised_scouts_candidate_that_n_400_does_not_hold_is_looked_for_again(
     reported -2.3919 + 3.8208i as the rightmost mode; then the second one was missed, because the first scout's
     images that the raised one no longer holds (0.0091 + 0.6423i, 7e-4, 1e-4 at mdcheb n 122) took the lost
     candidates' places. Now both modes are found, physical, and mdcheb aimed at each (n 600 to 900) agrees to
-    the errors (measured 9.5e-10 for the first at n 900)."""
+    the errors (measured 1.0e-9 for the first at n 900)."""
     problem = StabilityProblem(inverse.solve(Material(), 21.0, 0.40), 0.01)
     modes = spectrum.compute(problem, 2, settings.Settings(sigma_tol=1e-6)).modes
     for mode, expected in zip(modes, (-0.02142 + 0.02924j, -0.03316 + 0.40392j)):
